@@ -1,0 +1,26 @@
+"""uavland: Lyapunov-based control of several UAVs landing on moving ground platforms."""
+
+from uavland import scenarios
+from uavland.metrics import LandingCriteria
+from uavland.model.control import LAWS, ControlLaw, register_law
+from uavland.result import Result, SimulationFailed, Snapshot, Status
+from uavland.scenario import Scenario, ScenarioError
+from uavland.simulate import simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "LAWS",
+    "ControlLaw",
+    "LandingCriteria",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "SimulationFailed",
+    "Snapshot",
+    "Status",
+    "__version__",
+    "register_law",
+    "scenarios",
+    "simulate",
+]

@@ -1,0 +1,197 @@
+"""Landing, clearance and Lyapunov checks along a trajectory.
+
+"Landed" is not defined in the paper. Here pair i is *landed* at a sample when
+
+    |uav_pos_i - landing_point_i| <= position_tol   and   |uav_vel_i - platform_vel_i| <= speed_tol
+
+where landing_point_i = platform_pos_i + (0, 0, rv_i + rp_i) (the point eq. 4 pulls the UAV to),
+and its *landing time* is the first sample from which it stays landed to the end of the run.
+Both tolerances are parameters (:class:`LandingCriteria`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from uavland.model import potentials as pt
+from uavland.model.control import ControlLaw, accelerations
+from uavland.model.state import unpack
+from uavland.scenario import Params
+
+__all__ = [
+    "LandingCriteria",
+    "TrajectoryDiagnostics",
+    "PairMetrics",
+    "Metrics",
+    "evaluate_trajectory",
+    "landing_error",
+    "compute_metrics",
+    "CLEARANCE_KINDS",
+]
+
+CLEARANCE_KINDS = (
+    "uav_wall",
+    "uav_obstacle",
+    "uav_uav",
+    "platform_wall",
+    "platform_obstacle",
+    "platform_platform",
+)
+
+
+@dataclass(frozen=True)
+class LandingCriteria:
+    """Tolerances of the landing test: distance (m) and relative speed (m/s)."""
+
+    position_tol: float = 0.1
+    speed_tol: float = 0.05
+
+    def __post_init__(self):
+        for name in ("position_tol", "speed_tol"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"landing.{name}: must be a positive finite number, got {value}")
+
+
+class TrajectoryDiagnostics(NamedTuple):
+    """Per-sample quantities computed from the states (T samples)."""
+
+    lyapunov: np.ndarray  # (T,) L of eq. (14)
+    lyapunov_rate: np.ndarray  # (T,) grad L . xdot under the law that was run
+    dissipation: np.ndarray  # (T,) -sum(delta v^2), the rate the stability proof predicts
+    breakdown: dict[str, np.ndarray]  # part of L -> (T,)
+    clearance: dict[str, np.ndarray]  # kind in CLEARANCE_KINDS -> (T,) smallest gap (m)
+
+
+def evaluate_trajectory(y: np.ndarray, params: Params, law: ControlLaw) -> TrajectoryDiagnostics:
+    """L, dL/dt, the breakdown of L and the smallest gaps for each state row of y (T, 12 n).
+
+    dL/dt is evaluated as the exact gradient of L dotted with the closed-loop xdot, so it is
+    the true rate of change of L for any law (not the rate the law's designer assumed).
+    """
+    T = y.shape[0]
+    n = params.n
+    lyap = np.empty(T)
+    rate = np.empty(T)
+    dissipation = np.empty(T)
+    breakdown: dict[str, np.ndarray] = {}
+    clearance = {kind: np.full(T, np.inf) for kind in CLEARANCE_KINDS}
+    delta = np.concatenate([params.delta_uav, params.delta_platform], axis=0)
+    for k in range(T):
+        x = y[k]
+        s = unpack(x)
+        vel = np.concatenate([s.uav_vel, s.platform_vel], axis=0)
+        parts = pt.lyapunov_breakdown(x, params)
+        for key, value in parts.items():
+            breakdown.setdefault(key, np.empty(T))[k] = value
+        lyap[k] = sum(parts.values())
+        grad = pt.gradient(x, params)
+        acc = accelerations(x, params, law)
+        rate[k] = np.sum(grad * vel) + np.sum(vel * acc)
+        dissipation[k] = -np.sum(delta * vel**2)
+        gaps = pt.clearances(x, params)
+        for kind, arr in zip(CLEARANCE_KINDS, gaps, strict=True):
+            if arr.size:
+                clearance[kind][k] = np.min(arr)
+    if n == 1:  # no other bodies: report no pair gap rather than +inf
+        clearance["uav_uav"][:] = np.nan
+        clearance["platform_platform"][:] = np.nan
+    return TrajectoryDiagnostics(lyap, rate, dissipation, breakdown, clearance)
+
+
+def landing_point(platform_pos: np.ndarray, params: Params) -> np.ndarray:
+    """(..., n, 3): platform centre raised by rv_i + rp_i (eq. 4)."""
+    point = np.array(platform_pos, dtype=float)
+    point[..., 2] += params.platform_radius + params.uav_radius
+    return point
+
+
+def landing_error(uav_pos: np.ndarray, platform_pos: np.ndarray, params: Params) -> np.ndarray:
+    """(..., n): distance from each UAV centre to its landing point (m)."""
+    return np.linalg.norm(uav_pos - landing_point(platform_pos, params), axis=-1)
+
+
+@dataclass(frozen=True)
+class PairMetrics:
+    """Outcome for pair i."""
+
+    pair: int
+    landed: bool
+    landing_time: float | None  # s; first time from which it stays landed to the end
+    final_landing_error: float  # m
+    final_relative_speed: float  # m/s
+    final_target_distance: float  # m, platform centre to its target centre
+    inside_target: bool  # platform centre inside the target sphere (radius r_tau_i)
+    max_height_change: float  # m, largest |zv_i(t) - zv_i(0)|
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Outcome of one run; ``to_dict()`` is what summary.json holds."""
+
+    pairs: list[PairMetrics]
+    all_landed: bool
+    min_clearance: dict[str, float]  # kind -> smallest gap over the run (m), NaN if none
+    lyapunov_initial: float
+    lyapunov_final: float
+    lyapunov_max_rise: float  # largest L(t_k) - min_{j <= k} L(t_j); <= tolerance for "exact"
+    steps: int
+    nfev: int
+    njev: int
+    nlu: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _landing_time(t: np.ndarray, landed: np.ndarray) -> float | None:
+    if landed.size == 0 or not landed[-1]:
+        return None
+    not_landed = np.nonzero(~landed)[0]
+    first = 0 if not_landed.size == 0 else not_landed[-1] + 1
+    return float(t[first])
+
+
+def compute_metrics(result) -> Metrics:
+    """Metrics of a :class:`uavland.result.Result` (consumes the Result only)."""
+    params = result.scenario.params
+    crit = result.landing
+    err = landing_error(result.uav_pos, result.platform_pos, params)
+    rel_speed = np.linalg.norm(result.uav_vel - result.platform_vel, axis=-1)
+    landed = (err <= crit.position_tol) & (rel_speed <= crit.speed_tol)
+    target_dist = np.linalg.norm(result.platform_pos - params.target, axis=-1)
+    height_change = np.max(
+        np.abs(result.platform_pos[..., 2] - result.platform_pos[0, :, 2]), axis=0
+    )
+    pairs = []
+    for i in range(params.n):
+        landing_time = _landing_time(result.t, landed[:, i])
+        pairs.append(
+            PairMetrics(
+                pair=i,
+                landed=landing_time is not None,
+                landing_time=landing_time,
+                final_landing_error=float(err[-1, i]),
+                final_relative_speed=float(rel_speed[-1, i]),
+                final_target_distance=float(target_dist[-1, i]),
+                inside_target=bool(target_dist[-1, i] < params.target_radius[i]),
+                max_height_change=float(height_change[i]),
+            )
+        )
+    lyap = result.lyapunov
+    rise = float(np.max(lyap - np.minimum.accumulate(lyap))) if lyap.size else 0.0
+    return Metrics(
+        pairs=pairs,
+        all_landed=all(p.landed for p in pairs),
+        min_clearance={k: float(np.min(v)) for k, v in result.clearance.items()},
+        lyapunov_initial=float(lyap[0]),
+        lyapunov_final=float(lyap[-1]),
+        lyapunov_max_rise=rise,
+        steps=result.stats.steps,
+        nfev=result.stats.nfev,
+        njev=result.stats.njev,
+        nlu=result.stats.nlu,
+    )

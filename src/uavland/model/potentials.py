@@ -1,0 +1,359 @@
+"""The potentials of the paper (eq. 4-14) and the Lyapunov function L, as numpy over bodies.
+
+Glossary (paper symbol -> name here -> equation):
+
+=============  =========================================  =====
+symbol         meaning / name in code                      eq.
+=============  =========================================  =====
+Vp_i           UAV attraction incl. 1/2|v|^2               (4)
+Vv_i           platform attraction incl. 1/2|v|^2          (5)
+Gp_i           ``Gp``: 1/2 |landing_offset|^2              (6)
+Gv_i           ``Gv``: 1/2 |platform_pos - tau_i|^2        (7)
+Wp_is, Wv_is   ``wall``: distance of the sphere to wall s   (8, 9)
+Fp_ir, Fv_ir   ``obstacle``: 1/2(|x - o_r|^2 - (r + r_o)^2) (10, 11)
+Mp_ij, Mv_ij   ``pair``: 1/2(|x_i - x_j|^2 - (r_i + r_j)^2) (12, 13)
+beta, gamma    wall gains                                  IV-A
+alpha, varsigma  obstacle gains                            IV-A
+zeta, psi      UAV-UAV / platform-platform gains           IV-A
+L              ``lyapunov``                                (14)
+=============  =========================================  =====
+
+``landing_offset`` e_i = uav_pos_i - platform_pos_i - (0, 0, rv_i + rp_i): the UAV centre
+relative to its landing point, the top of platform i raised by the UAV radius (eq. 4, 6).
+
+Departure from the printed text: eq. (12, 13) use (2 rp_i)^2; we use (rp_i + rp_j)^2, the true
+contact distance, which is symmetric in i, j and equal to the printed form whenever the radii of
+the two bodies are equal (as in Table I). See docs/model.md.
+
+Structure. L = sum_i (Vp_i + Vv_i) + sum over *terms* c * G / H, where each term has one owner
+auxiliary function G (Gp_i or Gv_i), one avoidance function H (a W, F or M) and one gain c.
+Every term family (six of them: walls, obstacles, pairs, for UAVs and for platforms) is built
+below as a :class:`TermFamily` that carries H, the bodies H depends on, its gradient and its
+(constant) Hessian pattern. Gradients, Hessians and the control laws all loop over the families.
+
+Body numbering: the 2 n position-carrying bodies are UAV i -> body i, platform i -> body n + i.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from uavland.model.state import unpack
+from uavland.scenario import Params
+
+__all__ = [
+    "Aux",
+    "TermFamily",
+    "FAMILIES",
+    "auxiliary",
+    "term_families",
+    "owner_g",
+    "potential",
+    "lyapunov",
+    "lyapunov_breakdown",
+    "gradient",
+    "hessian",
+    "Clearances",
+    "clearances",
+]
+
+# The six wall functions of eq. (8, 9): W_s = x_axis - r  (s = 0, 1, 2) and
+# W_s = eta_axis - (x_axis + r)  (s = 3, 4, 5).
+_WALL_AXIS = np.array([0, 1, 2, 0, 1, 2])
+_WALL_SIGN = np.array([1.0, 1.0, 1.0, -1.0, -1.0, -1.0])
+
+# Hessian patterns (each entry multiplies the 3 x 3 identity).
+_ONE = np.array([[1.0]])
+_ZERO = np.array([[0.0]])
+_DIFF = np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+FAMILIES = (
+    "uav_walls",
+    "uav_obstacles",
+    "uav_uav",
+    "platform_walls",
+    "platform_obstacles",
+    "platform_platform",
+)
+
+
+class Aux(NamedTuple):
+    """Auxiliary functions and the attraction errors, per pair."""
+
+    landing_offset: np.ndarray  # (n, 3) e_i, eq. (4, 6)
+    target_offset: np.ndarray  # (n, 3) d_i = platform_pos_i - tau_i, eq. (5, 7)
+    Gp: np.ndarray  # (n,) eq. (6)
+    Gv: np.ndarray  # (n,) eq. (7)
+
+
+class TermFamily(NamedTuple):
+    """K terms c_k * G_k / H_k sharing one owner kind and one kind of avoidance function."""
+
+    name: str
+    owner: str  # "uav" (G = Gp_i) or "platform" (G = Gv_i)
+    pair: np.ndarray  # (K,) int: i of the owner G
+    coef: np.ndarray  # (K,) gain c_k
+    H: np.ndarray  # (K,) avoidance function value
+    h_bodies: np.ndarray  # (K, nh) int: bodies H depends on; column 0 is the owner's body
+    h_grad: np.ndarray  # (K, nh, 3) dH / d(position of each of those bodies)
+    h_hess: np.ndarray  # (nh, nh) d2H pattern, times the 3 x 3 identity
+
+
+def auxiliary(uav_pos: np.ndarray, platform_pos: np.ndarray, params: Params) -> Aux:
+    """e_i, d_i, Gp_i, Gv_i for positions of shape (n, 3)."""
+    e = uav_pos - platform_pos
+    e[:, 2] -= params.platform_radius + params.uav_radius
+    d = platform_pos - params.target
+    return Aux(e, d, 0.5 * np.einsum("ij,ij->i", e, e), 0.5 * np.einsum("ij,ij->i", d, d))
+
+
+def _walls(name, owner, pos, radius, gain, workspace, body_offset) -> TermFamily:
+    n = pos.shape[0]
+    axis_pos = pos[:, _WALL_AXIS]  # (n, 6)
+    low = axis_pos - radius[:, None]
+    high = workspace[_WALL_AXIS][None, :] - (axis_pos + radius[:, None])
+    H = np.where(_WALL_SIGN > 0, low, high)
+    grad = np.zeros((n, 6, 1, 3))
+    grad[:, np.arange(6), 0, _WALL_AXIS] = _WALL_SIGN
+    pair = np.repeat(np.arange(n), 6)
+    return TermFamily(
+        name,
+        owner,
+        pair,
+        gain.reshape(-1),
+        H.reshape(-1),
+        (pair + body_offset)[:, None],
+        grad.reshape(n * 6, 1, 3),
+        _ZERO,
+    )
+
+
+def _obstacles(name, owner, pos, radius, gain, centre, obstacle_radius, body_offset):
+    n, q = pos.shape[0], centre.shape[0]
+    delta = pos[:, None, :] - centre[None, :, :]  # (n, q, 3)
+    reach = radius[:, None] + obstacle_radius[None, :]
+    H = 0.5 * (np.einsum("irk,irk->ir", delta, delta) - reach**2)
+    pair = np.repeat(np.arange(n), q)
+    return TermFamily(
+        name,
+        owner,
+        pair,
+        gain.reshape(-1),
+        H.reshape(-1),
+        (pair + body_offset)[:, None],
+        delta.reshape(n * q, 1, 3),
+        _ONE,
+    )
+
+
+def _pairs(name, owner, pos, radius, gain, body_offset):
+    n = pos.shape[0]
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    delta = pos[i] - pos[j]  # (K, 3)
+    reach = radius[i] + radius[j]
+    H = 0.5 * (np.einsum("kc,kc->k", delta, delta) - reach**2)
+    return TermFamily(
+        name,
+        owner,
+        i,
+        gain[i, j],
+        H,
+        np.stack([i, j], axis=1) + body_offset,
+        np.stack([delta, -delta], axis=1),
+        _DIFF,
+    )
+
+
+def term_families(uav_pos: np.ndarray, platform_pos: np.ndarray, params: Params):
+    """The six :class:`TermFamily` of eq. (14), in the order of ``FAMILIES``."""
+    n = params.n
+    p, v = uav_pos, platform_pos
+    rp, rv = params.uav_radius, params.platform_radius
+    o, ro = params.obstacle_center, params.obstacle_radius
+    eta = params.workspace
+    return (
+        _walls("uav_walls", "uav", p, rp, params.beta, eta, 0),
+        _obstacles("uav_obstacles", "uav", p, rp, params.alpha, o, ro, 0),
+        _pairs("uav_uav", "uav", p, rp, params.zeta, 0),
+        _walls("platform_walls", "platform", v, rv, params.gamma, eta, n),
+        _obstacles("platform_obstacles", "platform", v, rv, params.varsigma, o, ro, n),
+        _pairs("platform_platform", "platform", v, rv, params.psi, n),
+    )
+
+
+def owner_g(family: TermFamily, aux: Aux, n: int):
+    """G of each term's owner, the bodies it depends on, its gradient and Hessian pattern.
+
+    Gp_i depends on UAV i and platform i (gradient e_i, -e_i); Gv_i on platform i (d_i).
+    """
+    i = family.pair
+    if family.owner == "uav":
+        e = aux.landing_offset[i]
+        return aux.Gp[i], np.stack([i, i + n], axis=1), np.stack([e, -e], axis=1), _DIFF
+    return aux.Gv[i], (i + n)[:, None], aux.target_offset[i][:, None, :], _ONE
+
+
+def _positions(x: np.ndarray):
+    s = unpack(x)
+    return s, np.array(s.uav_pos, dtype=float), np.array(s.platform_pos, dtype=float)
+
+
+def potential(x: np.ndarray, params: Params) -> float:
+    """The potential part of L (everything but the kinetic 1/2|v|^2 terms)."""
+    _, p, v = _positions(x)
+    aux = auxiliary(p, v, params)
+    total = aux.Gp.sum() + aux.Gv.sum()
+    for fam in term_families(p, v, params):
+        G = owner_g(fam, aux, params.n)[0]
+        total += np.sum(fam.coef * G / fam.H)
+    return float(total)
+
+
+def lyapunov_breakdown(x: np.ndarray, params: Params) -> dict[str, float]:
+    """L split into its parts; the values add up to :func:`lyapunov`.
+
+    Keys: ``uav_attraction`` (sum of Vp_i, eq. 4, velocity part included),
+    ``platform_attraction`` (sum of Vv_i, eq. 5), and one key per term family in ``FAMILIES``
+    (e.g. ``uav_walls`` = sum_i Gp_i sum_s beta_is / Wp_is).
+    """
+    s, p, v = _positions(x)
+    aux = auxiliary(p, v, params)
+    parts = {
+        "uav_attraction": float(aux.Gp.sum() + 0.5 * np.sum(s.uav_vel**2)),
+        "platform_attraction": float(aux.Gv.sum() + 0.5 * np.sum(s.platform_vel**2)),
+    }
+    for fam in term_families(p, v, params):
+        G = owner_g(fam, aux, params.n)[0]
+        parts[fam.name] = float(np.sum(fam.coef * G / fam.H))
+    return parts
+
+
+def lyapunov(x: np.ndarray, params: Params) -> float:
+    """L(x) of eq. (14) for one state x (12 n,)."""
+    s = unpack(x)
+    kinetic = 0.5 * (np.sum(s.uav_vel**2) + np.sum(s.platform_vel**2))
+    return potential(x, params) + float(kinetic)
+
+
+def _scatter_vectors(out: np.ndarray, bodies: np.ndarray, vectors: np.ndarray) -> None:
+    np.add.at(out, bodies.reshape(-1), vectors.reshape(-1, 3))
+
+
+def _scatter_blocks(out, rows, cols, blocks) -> None:
+    """out (B, B, 3, 3) += blocks (K, na, nb, 3, 3) at (rows[k, a], cols[k, b])."""
+    np.add.at(out, (rows[:, :, None], cols[:, None, :]), blocks)
+
+
+def attraction_gradient(aux: Aux, n: int) -> np.ndarray:
+    """d/d(position) of sum_i Gp_i + Gv_i, shape (2 n, 3)."""
+    grad = np.zeros((2 * n, 3))
+    grad[:n] += aux.landing_offset
+    grad[n:] += aux.target_offset - aux.landing_offset
+    return grad
+
+
+def attraction_hessian(n: int) -> np.ndarray:
+    """d2/d(position)2 of sum_i Gp_i + Gv_i, shape (2 n, 2 n, 3, 3)."""
+    hess = np.zeros((2 * n, 2 * n, 3, 3))
+    eye = np.eye(3)
+    idx = np.arange(n)
+    hess[idx, idx] += eye
+    hess[idx, idx + n] -= eye
+    hess[idx + n, idx] -= eye
+    hess[idx + n, idx + n] += 2.0 * eye  # Gp_i and Gv_i both
+    return hess
+
+
+def gradient(x: np.ndarray, params: Params) -> np.ndarray:
+    """Exact gradient of the potential part of L with respect to the positions.
+
+    Returns (2 n, 3): rows 0..n-1 are d/d uav_pos_i, rows n..2n-1 are d/d platform_pos_i.
+    Every term contributes to every body it depends on, so UAV i also feels the terms
+    Gp_j zeta_ji / Mp_ji owned by the other UAVs (the cross terms of the paper's notes).
+    """
+    _, p, v = _positions(x)
+    n = params.n
+    aux = auxiliary(p, v, params)
+    grad = attraction_gradient(aux, n)
+    for fam in term_families(p, v, params):
+        G, g_bodies, g_grad, _ = owner_g(fam, aux, n)
+        w = fam.coef / fam.H
+        _scatter_vectors(grad, g_bodies, w[:, None, None] * g_grad)
+        _scatter_vectors(grad, fam.h_bodies, (-w * G / fam.H)[:, None, None] * fam.h_grad)
+    return grad
+
+
+def hessian(x: np.ndarray, params: Params) -> np.ndarray:
+    """Exact Hessian of the potential part of L, shape (2 n, 2 n, 3, 3) (symmetric).
+
+    For a term T = c G / H:
+    d2T = c [d2G / H - (dG dH' + dH dG') / H^2 - G d2H / H^2 + 2 G dH dH' / H^3].
+    """
+    _, p, v = _positions(x)
+    n = params.n
+    aux = auxiliary(p, v, params)
+    hess = attraction_hessian(n)
+    eye = np.eye(3)
+    for fam in term_families(p, v, params):
+        G, gb, gg, gh = owner_g(fam, aux, n)
+        c, H, hb, hg, hh = fam.coef, fam.H, fam.h_bodies, fam.h_grad, fam.h_hess
+        _scatter_blocks(
+            hess, gb, gb, (c / H)[:, None, None, None, None] * gh[..., None, None] * eye
+        )
+        cross = (-c / H**2)[:, None, None, None, None] * np.einsum("kai,kbj->kabij", gg, hg)
+        _scatter_blocks(hess, gb, hb, cross)
+        _scatter_blocks(hess, hb, gb, cross.transpose(0, 2, 1, 4, 3))
+        curv = (-c * G / H**2)[:, None, None, None, None] * hh[..., None, None] * eye
+        outer = (2 * c * G / H**3)[:, None, None, None, None] * np.einsum("kai,kbj->kabij", hg, hg)
+        _scatter_blocks(hess, hb, hb, curv + outer)
+    return hess
+
+
+class Clearances(NamedTuple):
+    """Gaps in metres between body surfaces; the state is in D(L) iff every gap is > 0.
+
+    Walls: (n, 6) in the order x0, y0, z0, x_max, y_max, z_max. Obstacles: (n, q).
+    Pairs: (n, n) symmetric, diagonal +inf.
+    """
+
+    uav_wall: np.ndarray
+    uav_obstacle: np.ndarray
+    uav_uav: np.ndarray
+    platform_wall: np.ndarray
+    platform_obstacle: np.ndarray
+    platform_platform: np.ndarray
+
+
+def _wall_gaps(pos, radius, workspace):
+    low = pos - radius[:, None]
+    high = workspace[None, :] - (pos + radius[:, None])
+    return np.concatenate([low, high], axis=1)
+
+
+def _obstacle_gaps(pos, radius, centre, obstacle_radius):
+    dist = np.linalg.norm(pos[:, None, :] - centre[None, :, :], axis=-1)
+    return dist - (radius[:, None] + obstacle_radius[None, :])
+
+
+def _pair_gaps(pos, radius):
+    dist = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
+    gaps = dist - (radius[:, None] + radius[None, :])
+    np.fill_diagonal(gaps, np.inf)
+    return gaps
+
+
+def clearances(x: np.ndarray, params: Params) -> Clearances:
+    """Surface-to-surface gaps for one state x (12 n,)."""
+    _, p, v = _positions(x)
+    rp, rv = params.uav_radius, params.platform_radius
+    o, ro, eta = params.obstacle_center, params.obstacle_radius, params.workspace
+    return Clearances(
+        _wall_gaps(p, rp, eta),
+        _obstacle_gaps(p, rp, o, ro),
+        _pair_gaps(p, rp),
+        _wall_gaps(v, rv, eta),
+        _obstacle_gaps(v, rv, o, ro),
+        _pair_gaps(v, rv),
+    )

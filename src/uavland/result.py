@@ -1,0 +1,284 @@
+"""Result: the arrays of one run, a status, a message, metrics; ``at(t)``, ``save``, ``load``.
+
+File format of ``save``/``load``: one NumPy ``.npz`` archive (no extra dependency, exact float64
+round trip). It holds every array attribute under its own name and a JSON string ``meta`` with the
+scenario (as its file form), status, message, law, solver, tolerances, landing criteria,
+contact and solver statistics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from enum import Enum
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from uavland.integrate import Contact
+from uavland.metrics import (
+    CLEARANCE_KINDS,
+    LandingCriteria,
+    Metrics,
+    compute_metrics,
+    landing_error,
+)
+from uavland.model.control import closed_loop_rhs, get_law
+from uavland.model.potentials import lyapunov as lyapunov_of
+from uavland.model.state import pack, unpack
+from uavland.scenario import Scenario
+
+__all__ = ["Status", "Snapshot", "SolverStats", "Result", "SimulationFailed"]
+
+FORMAT_VERSION = 1
+
+
+class Status(str, Enum):
+    """How a run ended."""
+
+    LANDED = "landed"  # reached t_end and every pair is landed
+    MAX_TIME = "max_time"  # reached t_end, at least one pair not landed
+    COLLISION = "collision"  # a body touched an obstacle or another body; stopped there
+    OUT_OF_BOUNDS = "out_of_bounds"  # a body touched a workspace wall; stopped there
+    SOLVER_FAILED = "solver_failed"  # the integrator gave up or the state became non-finite
+
+    @property
+    def ok(self) -> bool:
+        return self in (Status.LANDED, Status.MAX_TIME)
+
+
+class SimulationFailed(RuntimeError):
+    """Raised by ``simulate(..., throw=True)`` or ``Result.raise_for_status()``."""
+
+    def __init__(self, result: Result):
+        self.result = result
+        super().__init__(f"{result.status.value}: {result.message}")
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """Cost of a run: accepted steps, RHS, Jacobian evaluations, LU factorisations."""
+
+    solver: str
+    steps: int
+    nfev: int
+    njev: int
+    nlu: int
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The state at one time; arrays (n, 3)."""
+
+    t: float
+    uav_pos: np.ndarray
+    uav_vel: np.ndarray
+    platform_pos: np.ndarray
+    platform_vel: np.ndarray
+    lyapunov: float
+
+
+class Result:
+    """One simulated run.
+
+    Arrays (T samples, n pairs): ``t`` (T,) s; ``uav_pos``, ``uav_vel``, ``platform_pos``,
+    ``platform_vel`` (T, n, 3) m and m/s; ``lyapunov`` (T,) L of eq. (14); ``lyapunov_rate``
+    (T,) the true dL/dt; ``dissipation`` (T,) -sum(delta v^2); ``breakdown`` part -> (T,);
+    ``clearance`` kind -> (T,) smallest surface gap (m).
+    """
+
+    def __init__(
+        self,
+        *,
+        scenario: Scenario,
+        law: str,
+        rtol: float,
+        atol: float,
+        t_end: float,
+        t: np.ndarray,
+        y: np.ndarray,
+        lyapunov: np.ndarray,
+        lyapunov_rate: np.ndarray,
+        dissipation: np.ndarray,
+        breakdown: dict[str, np.ndarray],
+        clearance: dict[str, np.ndarray],
+        status: Status,
+        message: str,
+        stats: SolverStats,
+        landing: LandingCriteria,
+        contact: Contact | None = None,
+        contact_time: float | None = None,
+        dense=None,
+    ):
+        self.scenario = scenario
+        self.law = law
+        self.rtol = rtol
+        self.atol = atol
+        self.t_end = t_end
+        self.t = t
+        self.y = y
+        s = unpack(y)
+        self.uav_pos, self.uav_vel = s.uav_pos, s.uav_vel
+        self.platform_pos, self.platform_vel = s.platform_pos, s.platform_vel
+        self.lyapunov = lyapunov
+        self.lyapunov_rate = lyapunov_rate
+        self.dissipation = dissipation
+        self.breakdown = breakdown
+        self.clearance = clearance
+        self.status = status
+        self.message = message
+        self.stats = stats
+        self.landing = landing
+        self.contact = contact
+        self.contact_time = contact_time
+        self._dense = dense
+
+    def __repr__(self) -> str:
+        return (
+            f"Result(scenario={self.scenario.name!r}, law={self.law!r}, status={self.status.value},"
+            f" t=[0, {self.t[-1]:.6g}], samples={self.t.size}, message={self.message!r})"
+        )
+
+    @property
+    def n(self) -> int:
+        return self.scenario.n
+
+    @property
+    def t_final(self) -> float:
+        return float(self.t[-1])
+
+    @cached_property
+    def metrics(self) -> Metrics:
+        return compute_metrics(self)
+
+    @property
+    def landing_error(self) -> np.ndarray:
+        """(T, n): distance from each UAV to its landing point (m)."""
+        return landing_error(self.uav_pos, self.platform_pos, self.scenario.params)
+
+    @property
+    def target_distance(self) -> np.ndarray:
+        """(T, n): distance from each platform centre to its target centre (m)."""
+        return np.linalg.norm(self.platform_pos - self.scenario.params.target, axis=-1)
+
+    def raise_for_status(self) -> Result:
+        """Raise :class:`SimulationFailed` unless the run ended at t_end."""
+        if not self.status.ok:
+            raise SimulationFailed(self)
+        return self
+
+    # -- state at any time ------------------------------------------------------------
+    def _interpolant(self):
+        if self._dense is None:
+            # After load() there is no solver dense output: a cubic Hermite spline through the
+            # stored samples with the closed-loop xdot as derivative (third-order accurate).
+            params, law = self.scenario.params, get_law(self.law)
+            xdot = np.array([closed_loop_rhs(x, params, law) for x in self.y])
+            self._dense = CubicHermiteSpline(self.t, self.y, xdot, axis=0)
+        return self._dense
+
+    def at(self, t: float) -> Snapshot:
+        """The state at time t in [0, t_final], from the solver's dense output."""
+        t = float(t)
+        if not (self.t[0] <= t <= self.t[-1]):
+            raise ValueError(f"t = {t} is outside the run [0, {self.t[-1]:.6g}]")
+        x = np.asarray(self._interpolant()(t), dtype=float).reshape(-1)
+        s = unpack(x)
+        return Snapshot(
+            t,
+            s.uav_pos.copy(),
+            s.uav_vel.copy(),
+            s.platform_pos.copy(),
+            s.platform_vel.copy(),
+            lyapunov_of(x, self.scenario.params),
+        )
+
+    # -- plotting (matplotlib is imported only when asked) ------------------------------
+    @property
+    def plot(self):
+        """Figure makers for this run (see :mod:`uavland.plotting`)."""
+        from uavland.plotting import ResultPlotter
+
+        return ResultPlotter(self)
+
+    # -- persistence --------------------------------------------------------------------
+    def _meta(self) -> dict:
+        return {
+            "format_version": FORMAT_VERSION,
+            "scenario": self.scenario.model_dump(mode="json"),
+            "law": self.law,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "t_end": self.t_end,
+            "status": self.status.value,
+            "message": self.message,
+            "stats": asdict(self.stats),
+            "landing": asdict(self.landing),
+            "contact": None if self.contact is None else asdict(self.contact),
+            "contact_time": self.contact_time,
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the run to ``path`` (.npz), atomically (temp file, then rename)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        arrays = {
+            "t": self.t,
+            "y": self.y,
+            "lyapunov": self.lyapunov,
+            "lyapunov_rate": self.lyapunov_rate,
+            "dissipation": self.dissipation,
+        }
+        arrays.update({f"breakdown.{k}": v for k, v in self.breakdown.items()})
+        arrays.update({f"clearance.{k}": v for k, v in self.clearance.items()})
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, meta=np.array(json.dumps(self._meta())), **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Result:
+        """Read a run written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {k: data[k] for k in data.files if k != "meta"}
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path}: unsupported result format {meta.get('format_version')}")
+        return cls(
+            scenario=Scenario.model_validate(meta["scenario"]),
+            law=meta["law"],
+            rtol=meta["rtol"],
+            atol=meta["atol"],
+            t_end=meta["t_end"],
+            t=arrays["t"],
+            y=arrays["y"],
+            lyapunov=arrays["lyapunov"],
+            lyapunov_rate=arrays["lyapunov_rate"],
+            dissipation=arrays["dissipation"],
+            breakdown={
+                k.split(".", 1)[1]: v for k, v in arrays.items() if k.startswith("breakdown.")
+            },
+            clearance={
+                k: arrays[f"clearance.{k}"] for k in CLEARANCE_KINDS if f"clearance.{k}" in arrays
+            },
+            status=Status(meta["status"]),
+            message=meta["message"],
+            stats=SolverStats(**meta["stats"]),
+            landing=LandingCriteria(**meta["landing"]),
+            contact=None if meta["contact"] is None else Contact(**meta["contact"]),
+            contact_time=meta["contact_time"],
+        )
+
+    def state_vector(self, k: int) -> np.ndarray:
+        """The packed state (12 n,) of sample k."""
+        return pack(self.uav_pos[k], self.uav_vel[k], self.platform_pos[k], self.platform_vel[k])

@@ -1,0 +1,362 @@
+"""Scenario: a typed, validated, immutable description of one landing problem.
+
+The pydantic models below mirror the scenario file format (YAML or JSON) one to one, so the
+file schema, the Python API and the JSON Schema printed by ``uavland schema`` are one thing.
+
+Gains follow the paper's indexing (Table I, section IV-A):
+
+========  ==========================  ==========================================
+gain      paper symbol                may be given as
+========  ==========================  ==========================================
+beta      beta_is   UAV - wall s      scalar, or 6 values (walls x0, y0, z0,
+gamma     gamma_is  platform - wall   x_max, y_max, z_max)
+alpha     alpha_ir  UAV - obstacle r  scalar, or q values (one per obstacle)
+varsigma  varsigma_ir  platform - obst.
+zeta      zeta_ij   UAV i - UAV j     scalar, or n values (entry i ignored)
+psi       psi_ij    platform i - j
+delta_uav       delta_i1..3           scalar, or 3 values (x, y, z)
+delta_platform  delta_i4..6           scalar, or 3 values (x, y, z)
+========  ==========================  ==========================================
+
+The index i (which pair) comes from where the gain is written: ``gains`` at the top level sets
+every pair, ``pairs[i].gains`` overrides pair i only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Annotated
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    model_validator,
+)
+
+__all__ = [
+    "Body",
+    "Target",
+    "Obstacle",
+    "PairGains",
+    "Gains",
+    "Pair",
+    "SimulationSettings",
+    "Scenario",
+    "Params",
+    "ScenarioError",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be simulated; ``path`` names the offending field."""
+
+    def __init__(self, path: str, problem: str):
+        self.path = path
+        self.problem = problem
+        super().__init__(f"{path}: {problem}")
+
+
+def _finite(value: float) -> float:
+    if not math.isfinite(value):
+        raise ValueError("must be a finite number")
+    return value
+
+
+def _finite_vec(value: tuple[float, ...]) -> tuple[float, ...]:
+    for v in value:
+        if not math.isfinite(v):
+            raise ValueError("every component must be a finite number")
+    return value
+
+
+Finite = Annotated[float, AfterValidator(_finite)]
+Positive = Annotated[float, Field(gt=0), AfterValidator(_finite)]
+Vec3 = Annotated[tuple[float, float, float], AfterValidator(_finite_vec)]
+PositiveList = list[Positive]
+Gain = Positive | Annotated[PositiveList, Field(min_length=1)]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Body(_Frozen):
+    """A UAV or a platform: a sphere of ``radius`` (m) centred at ``position`` (m)."""
+
+    position: Vec3
+    velocity: Vec3 = (0.0, 0.0, 0.0)
+    radius: Positive
+
+
+class Target(_Frozen):
+    """The fixed target of a platform: centre ``position`` and ``radius`` (r_tau, Table I)."""
+
+    position: Vec3
+    radius: Positive = 3.0
+
+
+class Obstacle(_Frozen):
+    """A fixed spherical obstacle (eq. 10, 11)."""
+
+    center: Vec3
+    radius: Positive
+
+
+class PairGains(_Frozen):
+    """Per-pair overrides; any key left out takes the scenario-wide value."""
+
+    beta: Gain | None = None
+    gamma: Gain | None = None
+    alpha: Gain | None = None
+    varsigma: Gain | None = None
+    zeta: Gain | None = None
+    psi: Gain | None = None
+    delta_uav: Gain | None = None
+    delta_platform: Gain | None = None
+
+
+class Gains(_Frozen):
+    """Scenario-wide gains; every default is the value of Table I."""
+
+    beta: Gain = 10.0
+    gamma: Gain = 10.0
+    alpha: Gain = 100.0
+    varsigma: Gain = 100.0
+    zeta: Gain = 5.0
+    psi: Gain = 5.0
+    delta_uav: Gain = (20.0, 20.0, 20.0)
+    delta_platform: Gain = (1.0e3, 1.0e3, 1.0e6)
+
+
+class Pair(_Frozen):
+    """UAV i, the platform it lands on, and the platform's target."""
+
+    uav: Body
+    platform: Body
+    target: Target
+    gains: PairGains | None = None
+
+
+class SimulationSettings(_Frozen):
+    """Defaults for :func:`uavland.simulate`; arguments and CLI flags override them."""
+
+    t_end: Positive = 2200.0
+    law: str = "exact"
+    rtol: Positive = 1e-8
+    atol: Positive = 1e-10
+
+
+_GAIN_LENGTH = {
+    "beta": "walls",
+    "gamma": "walls",
+    "alpha": "obstacles",
+    "varsigma": "obstacles",
+    "zeta": "pairs",
+    "psi": "pairs",
+    "delta_uav": "axes",
+    "delta_platform": "axes",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Params:
+    """The scenario as flat float64 arrays, the form every model function takes.
+
+    n pairs, q obstacles. Lengths in metres.
+
+    workspace: (3,) eta_1..3; uav_radius, platform_radius: (n,) rp_i, rv_i;
+    target: (n, 3) tau_i; target_radius: (n,) r_tau_i;
+    obstacle_center: (q, 3) o_r; obstacle_radius: (q,) r_o_r;
+    beta, gamma: (n, 6); alpha, varsigma: (n, q); zeta, psi: (n, n) with a zero diagonal;
+    delta_uav, delta_platform: (n, 3).
+    """
+
+    workspace: np.ndarray
+    uav_radius: np.ndarray
+    platform_radius: np.ndarray
+    target: np.ndarray
+    target_radius: np.ndarray
+    obstacle_center: np.ndarray
+    obstacle_radius: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    alpha: np.ndarray
+    varsigma: np.ndarray
+    zeta: np.ndarray
+    psi: np.ndarray
+    delta_uav: np.ndarray
+    delta_platform: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.uav_radius.shape[0]
+
+    @property
+    def q(self) -> int:
+        return self.obstacle_radius.shape[0]
+
+
+def _broadcast_gain(value, length: int, path: str) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size == 1:
+        return np.full(length, float(arr[0]))
+    if arr.size != length:
+        raise ScenarioError(path, f"expected 1 or {length} values, got {arr.size}")
+    return arr
+
+
+class Scenario(_Frozen):
+    """One landing problem: workspace, pairs, obstacles, gains and simulation defaults.
+
+    Build one in Python, from a file (``Scenario.from_file``), or take a built-in from
+    :mod:`uavland.scenarios`. Invalid values raise :class:`ScenarioError` (or pydantic's
+    ``ValidationError`` for wrong types), naming the field.
+    """
+
+    name: str = "scenario"
+    workspace: tuple[Positive, Positive, Positive]
+    pairs: Annotated[list[Pair], Field(min_length=1)]
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    gains: Gains = Field(default_factory=Gains)
+    simulation: SimulationSettings = Field(default_factory=SimulationSettings)
+
+    @property
+    def n(self) -> int:
+        return len(self.pairs)
+
+    @property
+    def q(self) -> int:
+        return len(self.obstacles)
+
+    @model_validator(mode="after")
+    def _check_domain(self) -> Scenario:
+        # Lengths of per-index gains first: they need n and q.
+        counts = {"walls": 6, "obstacles": self.q, "pairs": self.n, "axes": 3}
+        for key, kind in _GAIN_LENGTH.items():
+            _broadcast_gain(getattr(self.gains, key), counts[kind], f"gains.{key}")
+            for i, pair in enumerate(self.pairs):
+                if pair.gains is not None and getattr(pair.gains, key) is not None:
+                    _broadcast_gain(
+                        getattr(pair.gains, key), counts[kind], f"pairs[{i}].gains.{key}"
+                    )
+        self._check_initial_state()
+        return self
+
+    def _check_initial_state(self) -> None:
+        """The initial state must lie in D(L): every W, F, M of eq. (8)-(13) positive."""
+        eta = np.asarray(self.workspace)
+        spheres: list[tuple[str, np.ndarray, float]] = []
+        for i, pair in enumerate(self.pairs):
+            spheres.append(
+                (f"pairs[{i}].uav.position", np.asarray(pair.uav.position), pair.uav.radius)
+            )
+            spheres.append(
+                (
+                    f"pairs[{i}].platform.position",
+                    np.asarray(pair.platform.position),
+                    pair.platform.radius,
+                )
+            )
+            spheres.append(
+                (
+                    f"pairs[{i}].target.position",
+                    np.asarray(pair.target.position),
+                    pair.target.radius,
+                )
+            )
+        for path, centre, radius in spheres:
+            low = centre - radius
+            high = eta - (centre + radius)
+            for axis, name in enumerate("xyz"):
+                if low[axis] <= 0 or high[axis] <= 0:
+                    raise ScenarioError(
+                        path,
+                        f"not strictly inside the workspace along {name} "
+                        f"(centre {centre[axis]:g}, radius {radius:g}, box [0, {eta[axis]:g}])",
+                    )
+            for r, obstacle in enumerate(self.obstacles):
+                dist = float(np.linalg.norm(centre - np.asarray(obstacle.center)))
+                reach = radius + obstacle.radius
+                if dist <= reach:
+                    raise ScenarioError(
+                        path, f"inside obstacle {r} (distance {dist:.4g} <= {reach:.4g})"
+                    )
+        for kind in ("uav", "platform"):
+            for i in range(self.n):
+                for j in range(i + 1, self.n):
+                    a = getattr(self.pairs[i], kind)
+                    b = getattr(self.pairs[j], kind)
+                    dist = float(np.linalg.norm(np.subtract(a.position, b.position)))
+                    reach = a.radius + b.radius
+                    if dist <= reach:
+                        raise ScenarioError(
+                            f"pairs[{j}].{kind}.position",
+                            f"overlaps pairs[{i}].{kind} (distance {dist:.4g} <= {reach:.4g})",
+                        )
+
+    @cached_property
+    def params(self) -> Params:
+        """The scenario as the arrays the model uses (see :class:`Params`)."""
+        n, q = self.n, self.q
+        counts = {"walls": 6, "obstacles": q, "pairs": n, "axes": 3}
+        rows: dict[str, list[np.ndarray]] = {key: [] for key in _GAIN_LENGTH}
+        for i, pair in enumerate(self.pairs):
+            for key, kind in _GAIN_LENGTH.items():
+                value = getattr(self.gains, key)
+                path = f"gains.{key}"
+                if pair.gains is not None and getattr(pair.gains, key) is not None:
+                    value = getattr(pair.gains, key)
+                    path = f"pairs[{i}].gains.{key}"
+                rows[key].append(_broadcast_gain(value, counts[kind], path))
+
+        def matrix(key: str, width: int) -> np.ndarray:
+            return np.array(rows[key], dtype=float).reshape(n, width)
+
+        zeta = matrix("zeta", n)
+        psi = matrix("psi", n)
+        np.fill_diagonal(zeta, 0.0)
+        np.fill_diagonal(psi, 0.0)
+        obstacle_center = np.array([o.center for o in self.obstacles], dtype=float).reshape(q, 3)
+        params = Params(
+            workspace=np.asarray(self.workspace, dtype=float),
+            uav_radius=np.array([p.uav.radius for p in self.pairs], dtype=float),
+            platform_radius=np.array([p.platform.radius for p in self.pairs], dtype=float),
+            target=np.array([p.target.position for p in self.pairs], dtype=float),
+            target_radius=np.array([p.target.radius for p in self.pairs], dtype=float),
+            obstacle_center=obstacle_center,
+            obstacle_radius=np.array([o.radius for o in self.obstacles], dtype=float),
+            beta=matrix("beta", 6),
+            gamma=matrix("gamma", 6),
+            alpha=matrix("alpha", q),
+            varsigma=matrix("varsigma", q),
+            zeta=zeta,
+            psi=psi,
+            delta_uav=matrix("delta_uav", 3),
+            delta_platform=matrix("delta_platform", 3),
+        )
+        for field in params.__dataclass_fields__:
+            getattr(params, field).setflags(write=False)
+        return params
+
+    def initial_state(self) -> np.ndarray:
+        """The initial state vector x0, shape (12 n,); layout in :mod:`uavland.model.state`."""
+        from uavland.model.state import pack
+
+        return pack(
+            uav_pos=np.array([p.uav.position for p in self.pairs], dtype=float),
+            uav_vel=np.array([p.uav.velocity for p in self.pairs], dtype=float),
+            platform_pos=np.array([p.platform.position for p in self.pairs], dtype=float),
+            platform_vel=np.array([p.platform.velocity for p in self.pairs], dtype=float),
+        )
+
+    def with_updates(self, **changes) -> Scenario:
+        """A validated copy with top-level fields replaced (``name=``, ``gains=`` ...)."""
+        data = self.model_dump()
+        for key, value in changes.items():
+            data[key] = value.model_dump() if isinstance(value, BaseModel) else value
+        return Scenario.model_validate(data)

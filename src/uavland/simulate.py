@@ -1,0 +1,113 @@
+"""simulate(scenario, ...) -> Result: the single entry point."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.integrate import OdeSolution
+
+from uavland.integrate import integrate
+from uavland.metrics import LandingCriteria, evaluate_trajectory
+from uavland.model.control import ControlLaw, get_law
+from uavland.result import Result, SimulationFailed, SolverStats, Status
+from uavland.scenario import Scenario
+
+__all__ = ["simulate"]
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name}: must be a positive finite number, got {value}")
+    return value
+
+
+def simulate(
+    scenario: Scenario,
+    t_end: float | None = None,
+    law: str | ControlLaw | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    t_eval: np.ndarray | None = None,
+    *,
+    solver: str = "radau",
+    landing: LandingCriteria | None = None,
+    progress: Callable[[float], None] | None = None,
+    throw: bool = False,
+) -> Result:
+    """Simulate the closed loop of eq. (3) + (15) from the scenario's initial state.
+
+    Parameters left as None take the scenario's ``simulation`` settings (Table I defaults:
+    t_end = 2200 s, law "exact", rtol 1e-8, atol 1e-10).
+
+    t_eval: times (s) at which to store the state; None stores every accepted step.
+    solver: "radau" (default), "bdf" or "lsoda" (scipy.integrate), always with the analytic
+        Jacobian of :mod:`uavland.model.jacobian`.
+    landing: tolerances of the landing test (:class:`uavland.metrics.LandingCriteria`).
+    progress: called with the simulated time after every accepted step.
+    throw: raise :class:`uavland.result.SimulationFailed` unless the run reached t_end.
+
+    A collision, a wall strike or a solver failure is not an exception: the Result says so in
+    ``status`` and ``message`` and holds the trajectory up to that moment.
+    """
+    settings = scenario.simulation
+    t_end = _positive("t_end", settings.t_end if t_end is None else t_end)
+    rtol = _positive("rtol", settings.rtol if rtol is None else rtol)
+    atol = _positive("atol", settings.atol if atol is None else atol)
+    control = get_law(settings.law if law is None else law)
+    landing = LandingCriteria() if landing is None else landing
+    if t_eval is not None:
+        t_eval = np.asarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0) or t_eval[0] < 0 or t_eval[-1] > t_end:
+            raise ValueError("t_eval: must be increasing times within [0, t_end]")
+    params = scenario.params
+    out = integrate(
+        scenario.initial_state(),
+        params,
+        control,
+        t_end,
+        solver=solver,
+        rtol=rtol,
+        atol=atol,
+        t_eval=t_eval,
+        progress=progress,
+    )
+    diag = evaluate_trajectory(out.y, params, control)
+    result = Result(
+        scenario=scenario,
+        law=control.name,
+        rtol=rtol,
+        atol=atol,
+        t_end=t_end,
+        t=out.t,
+        y=out.y,
+        lyapunov=diag.lyapunov,
+        lyapunov_rate=diag.lyapunov_rate,
+        dissipation=diag.dissipation,
+        breakdown=diag.breakdown,
+        clearance=diag.clearance,
+        status=Status.MAX_TIME,
+        message=out.message,
+        stats=SolverStats(solver, out.steps, out.nfev, out.njev, out.nlu),
+        landing=landing,
+        contact=out.contact,
+        contact_time=out.contact_time,
+        dense=OdeSolution(out.step_times, out.interpolants) if out.interpolants else None,
+    )
+    if not out.success:
+        result.status = Status.SOLVER_FAILED
+    elif out.contact is not None:
+        result.status = Status.OUT_OF_BOUNDS if out.contact.out_of_bounds else Status.COLLISION
+    elif result.metrics.all_landed:
+        result.status = Status.LANDED
+        result.message = "reached t_end; every pair landed"
+    else:
+        waiting = [str(p.pair) for p in result.metrics.pairs if not p.landed]
+        result.message = f"reached t_end; pair(s) {', '.join(waiting)} not landed"
+    if throw:
+        result.raise_for_status()
+    return result
+
+
+__all__ += ["SimulationFailed"]

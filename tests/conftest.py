@@ -1,0 +1,8 @@
+import pytest
+
+import uavland
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return uavland.scenarios.paper()
