@@ -1,8 +1,72 @@
+"""Shared fixtures: Table I, small synthetic scenarios, and cached Table I runs."""
+
+from __future__ import annotations
+
+import numpy as np
 import pytest
 
 import uavland
+from uavland.model.state import unpack
 
 
 @pytest.fixture(scope="session")
 def paper():
     return uavland.scenarios.paper()
+
+
+def grid_scenario(n: int, with_obstacles: bool, seed: int = 0) -> uavland.Scenario:
+    """n pairs on a jittered grid in a 300 x 300 x 120 box, optionally 3 obstacles in the middle.
+
+    Initial velocities are random so that velocity-dependent terms are exercised.
+    """
+    rng = np.random.default_rng(seed)
+    side = int(np.ceil(np.sqrt(n)))
+    pairs = []
+    for k in range(n):
+        gx, gy = 30 + 40 * (k % side), 30 + 40 * (k // side)
+        jitter = rng.uniform(-3, 3, size=2)
+        pairs.append(
+            {
+                "uav": {
+                    "position": (gx + jitter[0], gy + jitter[1], 60 + rng.uniform(0, 30)),
+                    "velocity": tuple(rng.normal(size=3)),
+                    "radius": 1.0,
+                },
+                "platform": {
+                    "position": (gx, gy, 10.0),
+                    "velocity": tuple(rng.normal(size=3) * 0.1),
+                    "radius": 4.0,
+                },
+                "target": {"position": (270 - 40 * (k % side), 270 - 40 * (k // side), 10.0)},
+            }
+        )
+    obstacles = []
+    if with_obstacles:
+        obstacles = [
+            {"center": (150, 150, 40), "radius": 8},
+            {"center": (110, 190, 90), "radius": 5},
+            {"center": (190, 110, 100), "radius": 6},
+        ]
+    return uavland.Scenario(
+        name=f"grid-{n}", workspace=(300, 300, 120), pairs=pairs, obstacles=obstacles
+    )
+
+
+def perturbed_state(scenario: uavland.Scenario, seed: int = 1) -> np.ndarray:
+    """The initial state moved by a small random amount (stays inside D(L))."""
+    rng = np.random.default_rng(seed)
+    x = scenario.initial_state().copy()
+    s = unpack(x)
+    s.uav_pos[...] += rng.uniform(-0.5, 0.5, size=s.uav_pos.shape)
+    s.platform_pos[...] += rng.uniform(-0.5, 0.5, size=s.platform_pos.shape)
+    return x
+
+
+@pytest.fixture(scope="session")
+def table1_exact(paper):
+    return uavland.simulate(paper, law="exact")
+
+
+@pytest.fixture(scope="session")
+def table1_paper(paper):
+    return uavland.simulate(paper, law="paper")
