@@ -63,7 +63,7 @@ class TrajectoryDiagnostics(NamedTuple):
     lyapunov_rate: np.ndarray  # (T,) grad L . xdot under the law that was run
     dissipation: np.ndarray  # (T,) -sum(delta v^2), the rate the stability proof predicts
     breakdown: dict[str, np.ndarray]  # part of L -> (T,)
-    clearance: dict[str, np.ndarray]  # kind in CLEARANCE_KINDS -> (T,) smallest gap (m)
+    clearance: dict[str, np.ndarray]  # kind -> (T,) smallest gap (m), NaN if nothing to measure
 
 
 def evaluate_trajectory(y: np.ndarray, params: Params, law: ControlLaw) -> TrajectoryDiagnostics:
@@ -73,12 +73,11 @@ def evaluate_trajectory(y: np.ndarray, params: Params, law: ControlLaw) -> Traje
     the true rate of change of L for any law (not the rate the law's designer assumed).
     """
     T = y.shape[0]
-    n = params.n
     lyap = np.empty(T)
     rate = np.empty(T)
     dissipation = np.empty(T)
     breakdown: dict[str, np.ndarray] = {}
-    clearance = {kind: np.full(T, np.inf) for kind in CLEARANCE_KINDS}
+    clearance = {kind: np.full(T, np.nan) for kind in CLEARANCE_KINDS}
     delta = np.concatenate([params.delta_uav, params.delta_platform], axis=0)
     for k in range(T):
         x = y[k]
@@ -96,9 +95,7 @@ def evaluate_trajectory(y: np.ndarray, params: Params, law: ControlLaw) -> Traje
         for kind, arr in zip(CLEARANCE_KINDS, gaps, strict=True):
             if arr.size:
                 clearance[kind][k] = np.min(arr)
-    if n == 1:  # no other bodies: report no pair gap rather than +inf
-        clearance["uav_uav"][:] = np.nan
-        clearance["platform_platform"][:] = np.nan
+    # A kind with nothing to measure (q = 0, or n = 1 for pairs) stays NaN.
     return TrajectoryDiagnostics(lyap, rate, dissipation, breakdown, clearance)
 
 
@@ -134,7 +131,7 @@ class Metrics:
 
     pairs: list[PairMetrics]
     all_landed: bool
-    min_clearance: dict[str, float]  # kind -> smallest gap over the run (m), NaN if none
+    min_clearance: dict[str, float | None]  # kind -> smallest gap over the run (m); None if none
     lyapunov_initial: float
     lyapunov_final: float
     lyapunov_max_rise: float  # largest L(t_k) - min_{j <= k} L(t_j); <= tolerance for "exact"
@@ -186,7 +183,10 @@ def compute_metrics(result) -> Metrics:
     return Metrics(
         pairs=pairs,
         all_landed=all(p.landed for p in pairs),
-        min_clearance={k: float(np.min(v)) for k, v in result.clearance.items()},
+        min_clearance={
+            k: None if np.all(np.isnan(v)) else float(np.nanmin(v))
+            for k, v in result.clearance.items()
+        },
         lyapunov_initial=float(lyap[0]),
         lyapunov_final=float(lyap[-1]),
         lyapunov_max_rise=rise,
