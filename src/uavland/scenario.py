@@ -37,6 +37,7 @@ from pydantic import (
     Field,
     model_validator,
 )
+from scipy.spatial import cKDTree
 
 __all__ = [
     "Body",
@@ -77,7 +78,7 @@ def _finite_vec(value: tuple[float, ...]) -> tuple[float, ...]:
 Finite = Annotated[float, AfterValidator(_finite)]
 Positive = Annotated[float, Field(gt=0), AfterValidator(_finite)]
 Vec3 = Annotated[tuple[float, float, float], AfterValidator(_finite_vec)]
-PositiveList = list[Positive]
+PositiveList = tuple[Positive, ...]
 Gain = Positive | Annotated[PositiveList, Field(min_length=1)]
 
 
@@ -210,6 +211,29 @@ def _broadcast_gain(value, length: int, path: str) -> np.ndarray:
     return arr
 
 
+def _overlapping_pairs(centre: np.ndarray, radius: np.ndarray) -> tuple[int, int] | None:
+    """The lexicographically first (i, j), i < j, with |c_i - c_j| <= r_i + r_j, or None.
+
+    centre: (n, 3); radius: (n,). O(n log n) with a k-d tree.
+    """
+    n = centre.shape[0]
+    if n < 2:
+        return None
+    tree = cKDTree(centre)
+    candidates = tree.query_pairs(r=2 * float(radius.max()), output_type="ndarray")
+    if candidates.size == 0:
+        return None
+    i, j = candidates[:, 0], candidates[:, 1]
+    dist = np.linalg.norm(centre[i] - centre[j], axis=1)
+    hit = dist <= radius[i] + radius[j]
+    if not hit.any():
+        return None
+    lo = np.minimum(i, j)[hit]
+    hi = np.maximum(i, j)[hit]
+    first = np.lexsort((hi, lo))[0]
+    return int(lo[first]), int(hi[first])
+
+
 class Scenario(_Frozen):
     """One landing problem: workspace, pairs, obstacles, gains and simulation defaults.
 
@@ -248,56 +272,77 @@ class Scenario(_Frozen):
         return self
 
     def _check_initial_state(self) -> None:
-        """The initial state must lie in D(L): every W, F, M of eq. (8)-(13) positive."""
-        eta = np.asarray(self.workspace)
-        spheres: list[tuple[str, np.ndarray, float]] = []
+        """The initial state must lie in D(L): every W, F, M of eq. (8)-(13) positive.
+
+        Vectorised (k-d trees for the pairwise tests) so that 10,000 pairs validate in well
+        under a second. The error reported is the first one in file order: pair by pair (UAV,
+        platform, target), walls before obstacles, then UAV-UAV and platform-platform overlaps.
+        """
+        eta = np.asarray(self.workspace, dtype=float)
+        n = self.n
+        kinds = ("uav", "platform", "target")
+        # spheres[3 i + k] is pairs[i].<kinds[k]>
+        centre = np.empty((n, 3, 3))
+        radius = np.empty((n, 3))
         for i, pair in enumerate(self.pairs):
-            spheres.append(
-                (f"pairs[{i}].uav.position", np.asarray(pair.uav.position), pair.uav.radius)
-            )
-            spheres.append(
-                (
-                    f"pairs[{i}].platform.position",
-                    np.asarray(pair.platform.position),
-                    pair.platform.radius,
+            for k, kind in enumerate(kinds):
+                body = getattr(pair, kind)
+                centre[i, k] = body.position
+                radius[i, k] = body.radius
+        centre = centre.reshape(3 * n, 3)
+        radius = radius.reshape(3 * n)
+        low = centre - radius[:, None]
+        high = eta - (centre + radius[:, None])
+        outside = (low <= 0) | (high <= 0)  # (3n, 3)
+        wall_bad = outside.any(axis=1)
+        obstacle_hit = np.full(3 * n, -1)  # first obstacle index each sphere is inside, or -1
+        if self.q:
+            o_centre = np.array([o.center for o in self.obstacles], dtype=float)
+            o_radius = np.array([o.radius for o in self.obstacles], dtype=float)
+            if 3 * n * self.q <= 1_000_000:
+                dist = np.linalg.norm(centre[:, None, :] - o_centre[None, :, :], axis=-1)
+                inside = dist <= radius[:, None] + o_radius[None, :]
+                rows = np.flatnonzero(inside.any(axis=1))
+                obstacle_hit[rows] = inside[rows].argmax(axis=1)
+            else:
+                tree = cKDTree(o_centre)
+                near = tree.query_ball_point(centre, r=radius + o_radius.max())
+                for s in np.flatnonzero([len(c) > 0 for c in near]):
+                    cand = np.sort(np.asarray(near[s], dtype=int))
+                    dist = np.linalg.norm(o_centre[cand] - centre[s], axis=1)
+                    hit = cand[dist <= radius[s] + o_radius[cand]]
+                    if hit.size:
+                        obstacle_hit[s] = hit[0]
+        bad = np.flatnonzero(wall_bad | (obstacle_hit >= 0))
+        if bad.size:
+            s = int(bad[0])
+            i, k = divmod(s, 3)
+            path = f"pairs[{i}].{kinds[k]}.position"
+            if wall_bad[s]:
+                axis = int(np.argmax(outside[s]))
+                raise ScenarioError(
+                    path,
+                    f"not strictly inside the workspace along {'xyz'[axis]} "
+                    f"(centre {centre[s, axis]:g}, radius {radius[s]:g}, "
+                    f"box [0, {eta[axis]:g}])",
                 )
-            )
-            spheres.append(
-                (
-                    f"pairs[{i}].target.position",
-                    np.asarray(pair.target.position),
-                    pair.target.radius,
+            r = int(obstacle_hit[s])
+            obstacle = self.obstacles[r]
+            dist = float(np.linalg.norm(centre[s] - np.asarray(obstacle.center)))
+            reach = radius[s] + obstacle.radius
+            raise ScenarioError(path, f"inside obstacle {r} (distance {dist:.4g} <= {reach:.4g})")
+        centre = centre.reshape(n, 3, 3)
+        radius = radius.reshape(n, 3)
+        for k, kind in enumerate(kinds[:2]):
+            pair_ij = _overlapping_pairs(centre[:, k], radius[:, k])
+            if pair_ij is not None:
+                i, j = pair_ij
+                dist = float(np.linalg.norm(centre[i, k] - centre[j, k]))
+                reach = radius[i, k] + radius[j, k]
+                raise ScenarioError(
+                    f"pairs[{j}].{kind}.position",
+                    f"overlaps pairs[{i}].{kind} (distance {dist:.4g} <= {reach:.4g})",
                 )
-            )
-        for path, centre, radius in spheres:
-            low = centre - radius
-            high = eta - (centre + radius)
-            for axis, name in enumerate("xyz"):
-                if low[axis] <= 0 or high[axis] <= 0:
-                    raise ScenarioError(
-                        path,
-                        f"not strictly inside the workspace along {name} "
-                        f"(centre {centre[axis]:g}, radius {radius:g}, box [0, {eta[axis]:g}])",
-                    )
-            for r, obstacle in enumerate(self.obstacles):
-                dist = float(np.linalg.norm(centre - np.asarray(obstacle.center)))
-                reach = radius + obstacle.radius
-                if dist <= reach:
-                    raise ScenarioError(
-                        path, f"inside obstacle {r} (distance {dist:.4g} <= {reach:.4g})"
-                    )
-        for kind in ("uav", "platform"):
-            for i in range(self.n):
-                for j in range(i + 1, self.n):
-                    a = getattr(self.pairs[i], kind)
-                    b = getattr(self.pairs[j], kind)
-                    dist = float(np.linalg.norm(np.subtract(a.position, b.position)))
-                    reach = a.radius + b.radius
-                    if dist <= reach:
-                        raise ScenarioError(
-                            f"pairs[{j}].{kind}.position",
-                            f"overlaps pairs[{i}].{kind} (distance {dist:.4g} <= {reach:.4g})",
-                        )
 
     @cached_property
     def params(self) -> Params:

@@ -1,10 +1,19 @@
-"""Built-in scenarios. ``paper()`` is Table I of the paper, exactly."""
+"""Built-in scenarios and a random scenario generator.
+
+``paper()`` is Table I of the paper, exactly. ``random(pairs=, obstacles=, seed=)`` draws a valid
+scenario of any size (tested up to 10,000 pairs).
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
 from uavland.scenario import Scenario
 
-__all__ = ["paper", "BUILTIN", "get"]
+__all__ = ["paper", "random", "BUILTIN", "get", "names"]
 
 
 def paper() -> Scenario:
@@ -44,7 +53,155 @@ def paper() -> Scenario:
     )
 
 
+# -- random scenarios --------------------------------------------------------------------------
+# Layout of ``random``: the ground plane is cut into square cells of _CELL metres, grouped in
+# blocks of _BLOCK x _BLOCK cells. Each obstacle owns one whole block (so obstacles never touch
+# each other or any cell body); every other cell holds at most one body of each layer: a platform
+# (with its UAV above it) or a target. A body is jittered inside its cell, never closer than
+# radius + _MARGIN / 2 to the cell's edge, so bodies in different cells are always at least
+# (r_a + r_b + _MARGIN) apart: no overlap, targets >= 2 r_platform + margin apart.
+_UAV_RADIUS = 1.0  # Table I
+_PLATFORM_RADIUS = 4.0  # Table I
+_TARGET_RADIUS = 3.0  # Table I
+_GROUND_Z = 10.0  # Table I: platforms and targets at z = 10
+_MARGIN = 2.0  # metres of free space between any two bodies at t = 0
+_CELL = 2 * (_PLATFORM_RADIUS + _MARGIN / 2) + 6.0  # 16 m: 3 m of jitter each way
+_BLOCK = 4  # cells per block side: one obstacle block is 64 m x 64 m
+_OBSTACLE_RADIUS = (10.0, 20.0)  # drawn uniformly; Table I uses 20
+_BORDER = 5.0  # metres between the grid and the walls (x, y)
+_HEIGHT = 120.0  # Table I eta_3
+_UAV_BAND = 30.0  # UAV heights are drawn in the top _UAV_BAND metres below the ceiling margin
+
+
+def _default_blocks(pairs: int, obstacles: int) -> tuple[int, int]:
+    """Block grid (bx, by) holding ``obstacles`` blocks and cells for 2 * pairs bodies at
+    about 50 % occupancy, with Table I's aspect ratio 210 : 150."""
+    need = obstacles + math.ceil(4 * pairs / _BLOCK**2)
+    by = max(1, math.ceil(math.sqrt(need * 150 / 210)))
+    bx = max(1, math.ceil(need / by))
+    return bx, by
+
+
+def random(
+    pairs: int,
+    obstacles: int = 0,
+    seed: int | None = 0,
+    workspace: Sequence[float] | None = None,
+    *,
+    name: str | None = None,
+) -> Scenario:
+    """A valid random scenario with Table I radii and gains, deterministic for a given seed.
+
+    pairs: n >= 1; obstacles: q >= 0; seed: any int for ``numpy.random.default_rng``.
+    workspace: (eta_1, eta_2, eta_3) metres, or None for a box that grows with n and q
+        (138 m x 138 m for n = 2, q = 2; 3786 m x 2762 m for n = 10,000, q = 0).
+
+    Platforms (radius 4) and targets (radius 3) sit on the ground plane z = 10 as in Table I,
+    each in its own cell of a 16 m grid; each UAV (radius 1) starts above its platform's cell,
+    at a height drawn from the 30 m band below the ceiling (80-111 m for eta_3 = 120), above
+    every obstacle. Obstacles (radius drawn from 10-20 m, resting on the ground: centre z = r + 1,
+    as in Table I) each own a 64 m x 64 m block of cells. Initial velocities are zero.
+
+    Guaranteed: every body and target strictly inside the workspace; no two UAVs, two platforms
+    or two targets closer than the sum of their radii + 2 m; no body or target inside an
+    obstacle. Raises ValueError when the given workspace cannot hold the request.
+    """
+    n, q = int(pairs), int(obstacles)
+    if n < 1:
+        raise ValueError(f"pairs: must be at least 1, got {pairs}")
+    if q < 0:
+        raise ValueError(f"obstacles: must be at least 0, got {obstacles}")
+    rng = np.random.default_rng(seed)
+    block = _BLOCK * _CELL
+    if workspace is None:
+        bx, by = _default_blocks(n, q)
+        eta = np.array([bx * block + 2 * _BORDER, by * block + 2 * _BORDER, _HEIGHT])
+    else:
+        eta = np.asarray(workspace, dtype=float)
+        if eta.shape != (3,) or not np.all(np.isfinite(eta)) or np.any(eta <= 0):
+            raise ValueError(f"workspace: expected 3 positive numbers, got {list(workspace)}")
+        bx = int((eta[0] - 2 * _BORDER) // block)
+        by = int((eta[1] - 2 * _BORDER) // block)
+    uav_top = eta[2] - _UAV_RADIUS - _MARGIN
+    uav_floor = 2 * _OBSTACLE_RADIUS[1] + 1.0 + _UAV_RADIUS + _MARGIN
+    if uav_top <= uav_floor:
+        raise ValueError(
+            f"workspace: eta_3 = {eta[2]:g} leaves no room for UAVs above the obstacles "
+            f"(need more than {uav_floor + _UAV_RADIUS + _MARGIN:g})"
+        )
+    n_blocks = bx * by
+    free_cells = (n_blocks - q) * _BLOCK**2
+    if bx < 1 or by < 1 or n_blocks < q or free_cells < 2 * n:
+        raise ValueError(
+            f"workspace: {eta[0]:g} x {eta[1]:g} holds {max(bx, 0) * max(by, 0)} blocks of "
+            f"{block:g} m; {q} obstacles and {n} pairs need {q} blocks plus "
+            f"{2 * n} free {_CELL:g} m cells"
+        )
+    # Grid origin: centre the block grid in the box.
+    origin = (eta[:2] - np.array([bx, by]) * block) / 2
+
+    # Obstacles: q distinct blocks.
+    obstacle_blocks = rng.choice(n_blocks, size=q, replace=False)
+    obstacle_radius = rng.uniform(*_OBSTACLE_RADIUS, size=q)
+    # Centre jitter keeps the sphere plus a platform and margin inside its block.
+    slack = block / 2 - (obstacle_radius + _PLATFORM_RADIUS + _MARGIN)
+    block_index = np.stack(np.unravel_index(obstacle_blocks, (bx, by)), axis=1)
+    block_xy = origin + (block_index + 0.5) * block
+    obstacle_xy = block_xy + rng.uniform(-1, 1, size=(q, 2)) * slack[:, None]
+    obstacle_center = np.column_stack([obstacle_xy, obstacle_radius + 1.0])
+
+    # Cells: every cell of a block without an obstacle, in a random order.
+    blocked = np.zeros(n_blocks, dtype=bool)
+    blocked[obstacle_blocks] = True
+    cx, cy = np.meshgrid(np.arange(bx * _BLOCK), np.arange(by * _BLOCK), indexing="ij")
+    cx, cy = cx.ravel(), cy.ravel()
+    cell_block = np.ravel_multi_index((cx // _BLOCK, cy // _BLOCK), (bx, by))
+    free = np.flatnonzero(~blocked[cell_block])
+    chosen = rng.permutation(free)[: 2 * n]
+    cell_centre = origin + (np.column_stack([cx[chosen], cy[chosen]]) + 0.5) * _CELL
+
+    def jitter(radius: float, count: int) -> np.ndarray:
+        reach = _CELL / 2 - radius - _MARGIN / 2
+        return rng.uniform(-reach, reach, size=(count, 2))
+
+    platform_xy = cell_centre[:n] + jitter(_PLATFORM_RADIUS, n)
+    # Targets are jittered as platforms are: a platform parked on each must not touch another.
+    target_xy = cell_centre[n:] + jitter(_PLATFORM_RADIUS, n)
+    uav_xy = cell_centre[:n] + jitter(_UAV_RADIUS, n)
+    uav_z = rng.uniform(max(uav_floor, uav_top - _UAV_BAND), uav_top, size=n)
+
+    ground = np.full(n, _GROUND_Z)
+    # Rounded to centimetres for readable files; the 2 m margin absorbs the rounding.
+    uav = np.column_stack([uav_xy, uav_z]).round(2).tolist()
+    platform = np.column_stack([platform_xy, ground]).round(2).tolist()
+    target = np.column_stack([target_xy, ground]).round(2).tolist()
+    data = {
+        "name": name or f"random-n{n}-q{q}-s{seed}",
+        "workspace": eta.tolist(),
+        "pairs": [
+            {
+                "uav": {"position": uav[i], "radius": _UAV_RADIUS},
+                "platform": {"position": platform[i], "radius": _PLATFORM_RADIUS},
+                "target": {"position": target[i], "radius": _TARGET_RADIUS},
+            }
+            for i in range(n)
+        ],
+        "obstacles": [
+            {"center": c, "radius": r}
+            for c, r in zip(
+                obstacle_center.round(2).tolist(), obstacle_radius.round(2).tolist(), strict=True
+            )
+        ],
+    }
+    return Scenario.model_validate(data)
+
+
 BUILTIN = {"paper": paper}
+
+
+def names() -> list[str]:
+    """Names of the built-in scenarios, in listing order."""
+    return list(BUILTIN)
 
 
 def get(name: str) -> Scenario:

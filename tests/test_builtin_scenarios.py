@@ -1,0 +1,114 @@
+"""Built-in scenarios and the random scenario generator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+from scipy.spatial import cKDTree
+
+import uavland
+from uavland import scenarios
+from uavland.scenario import ScenarioError
+
+
+def _arrays(s: uavland.Scenario):
+    p = s.params
+    uav = np.array([pair.uav.position for pair in s.pairs])
+    plat = np.array([pair.platform.position for pair in s.pairs])
+    return p, uav, plat
+
+
+def _min_gap(centre: np.ndarray, radius: np.ndarray) -> float:
+    """Smallest surface gap between any two spheres (inf for fewer than two)."""
+    if len(centre) < 2:
+        return np.inf
+    tree = cKDTree(centre)
+    d, k = tree.query(centre, k=2)
+    return float(np.min(d[:, 1] - radius - radius[k[:, 1]]))
+
+
+def _check_valid(s: uavland.Scenario, margin: float) -> None:
+    """Independent re-check of the generator's promises (not through Scenario's validator)."""
+    p, uav, plat = _arrays(s)
+    eta = p.workspace
+    for centre, radius in (
+        (uav, p.uav_radius),
+        (plat, p.platform_radius),
+        (p.target, p.target_radius),
+    ):
+        assert np.all(centre - radius[:, None] > 0)
+        assert np.all(centre + radius[:, None] < eta)
+        assert _min_gap(centre, radius) >= margin - 1e-9
+        if p.q:
+            d = np.linalg.norm(centre[:, None] - p.obstacle_center[None], axis=-1)
+            assert np.all(d - radius[:, None] - p.obstacle_radius[None] >= margin - 1e-9)
+    # Targets far enough apart that two platforms parked on them do not touch.
+    assert _min_gap(p.target, p.platform_radius) >= margin - 1e-9
+
+
+@pytest.mark.parametrize(("n", "q", "seed"), [(1, 0, 0), (2, 2, 0), (7, 3, 5), (60, 12, 1)])
+def test_random_is_valid(n, q, seed):
+    s = scenarios.random(pairs=n, obstacles=q, seed=seed)
+    assert (s.n, s.q) == (n, q)
+    _check_valid(s, margin=1.9)  # 2 m by construction, less the centimetre rounding
+
+
+def test_random_is_deterministic_and_seed_dependent():
+    a = scenarios.random(pairs=5, obstacles=2, seed=3)
+    b = scenarios.random(pairs=5, obstacles=2, seed=3)
+    c = scenarios.random(pairs=5, obstacles=2, seed=4)
+    assert a == b
+    assert a.initial_state().tolist() != c.initial_state().tolist()
+
+
+def test_random_uses_table_one_radii_and_gains():
+    s = scenarios.random(pairs=3, obstacles=1, seed=0)
+    p = s.params
+    assert np.all(p.uav_radius == 1) and np.all(p.platform_radius == 4)
+    assert np.all(p.target_radius == 3)
+    assert s.gains == scenarios.paper().gains
+    assert np.all(p.target[:, 2] == 10) and np.all(
+        s.initial_state().reshape(3, 4, 3)[:, 2, 2] == 10
+    )
+
+
+def test_random_ten_thousand_pairs_is_valid():
+    s = scenarios.random(pairs=10_000, obstacles=200, seed=0)
+    assert s.n == 10_000
+    # Read positions straight from the pairs: Params would build (n, n) gain matrices.
+    uav = np.array([pair.uav.position for pair in s.pairs])
+    plat = np.array([pair.platform.position for pair in s.pairs])
+    tgt = np.array([pair.target.position for pair in s.pairs])
+    eta = np.asarray(s.workspace)
+    for centre, r in ((uav, 1.0), (plat, 4.0), (tgt, 3.0)):
+        assert np.all(centre - r > 0) and np.all(centre + r < eta)
+        radius = np.full(len(centre), r)
+        assert _min_gap(centre, radius) >= 1.9
+    assert _min_gap(tgt, np.full(len(tgt), 4.0)) >= 1.9
+
+
+def test_random_given_workspace_and_too_small():
+    s = scenarios.random(pairs=4, obstacles=1, seed=2, workspace=(210, 150, 120))
+    assert s.workspace == (210, 150, 120)
+    _check_valid(s, margin=1.9)
+    with pytest.raises(ValueError, match="workspace"):
+        scenarios.random(pairs=400, obstacles=2, seed=0, workspace=(210, 150, 120))
+    with pytest.raises(ValueError, match="eta_3"):
+        scenarios.random(pairs=1, obstacles=0, seed=0, workspace=(210, 150, 40))
+    with pytest.raises(ValueError, match="pairs"):
+        scenarios.random(pairs=0, obstacles=0, seed=0)
+
+
+def test_vectorised_validation_finds_first_overlap():
+    """The k-d tree overlap check reports the same first offender a double loop would."""
+    base = scenarios.random(pairs=30, obstacles=0, seed=0).model_dump()
+    # Put UAV 20 on top of UAV 7 and UAV 25 on top of UAV 3: first pair (3, 25).
+    for a, b in ((7, 20), (3, 25)):
+        base["pairs"][b]["uav"]["position"] = base["pairs"][a]["uav"]["position"]
+    with pytest.raises(ValidationError) as err:
+        uavland.Scenario.model_validate(base)
+    cause = err.value.errors()[0]["ctx"]["error"]
+    assert isinstance(cause, ScenarioError)
+    assert cause.path == "pairs[25].uav.position"
+    assert "overlaps pairs[3].uav" in cause.problem
