@@ -25,14 +25,17 @@ every pair, ``pairs[i].gains`` overrides pair i only.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 from pydantic import (
     AfterValidator,
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Field,
     model_validator,
@@ -75,9 +78,18 @@ def _finite_vec(value: tuple[float, ...]) -> tuple[float, ...]:
     return value
 
 
-Finite = Annotated[float, AfterValidator(_finite)]
-Positive = Annotated[float, Field(gt=0), AfterValidator(_finite)]
-Vec3 = Annotated[tuple[float, float, float], AfterValidator(_finite_vec)]
+def _number(value: object) -> object:
+    # pydantic's lax float would take True as 1.0 and "2" as 2.0: a scenario file holding
+    # either almost certainly has a mistake in it, so only real numbers pass.
+    if isinstance(value, (bool, str)):
+        raise ValueError(f"expected a number, got {value!r}")
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_number)]
+Finite = Annotated[Number, AfterValidator(_finite)]
+Positive = Annotated[Number, Field(gt=0), AfterValidator(_finite)]
+Vec3 = Annotated[tuple[Finite, Finite, Finite], AfterValidator(_finite_vec)]
 PositiveList = tuple[Positive, ...]
 Gain = Positive | Annotated[PositiveList, Field(min_length=1)]
 
@@ -398,6 +410,36 @@ class Scenario(_Frozen):
             platform_pos=np.array([p.platform.position for p in self.pairs], dtype=float),
             platform_vel=np.array([p.platform.velocity for p in self.pairs], dtype=float),
         )
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> Scenario:
+        """Read a YAML or JSON scenario file (see docs/cli.md for the format).
+
+        Raises :class:`uavland.io.InputError` (a ValueError) whose message is one line naming
+        the field and the problem.
+        """
+        from uavland.io import load_scenario
+
+        return load_scenario(path)
+
+    @classmethod
+    def from_yaml(cls, text: str) -> Scenario:
+        """Parse YAML (or JSON) text; errors as in :meth:`from_file`."""
+        from uavland.io import parse_scenario
+
+        return parse_scenario(text)
+
+    def to_yaml(self) -> str:
+        """The fully resolved scenario (every default filled in) as YAML text."""
+        from uavland.io import scenario_to_yaml
+
+        return scenario_to_yaml(self)
+
+    def to_file(self, path: str | os.PathLike) -> Path:
+        """Write the resolved scenario, JSON for ``.json`` and YAML otherwise, atomically."""
+        from uavland.io import save_scenario
+
+        return save_scenario(self, path)
 
     def with_updates(self, **changes) -> Scenario:
         """A validated copy with top-level fields replaced (``name=``, ``gains=`` ...)."""
