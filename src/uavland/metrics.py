@@ -5,7 +5,8 @@
     |uav_pos_i - landing_point_i| <= position_tol   and   |uav_vel_i - platform_vel_i| <= speed_tol
 
 where landing_point_i = platform_pos_i + (0, 0, rv_i + rp_i) (the point eq. 4 pulls the UAV to),
-and its *landing time* is the first sample from which it stays landed to the end of the run.
+and its *landing time* is the first time from which it stays landed to the end of the run
+(located between samples on the dense output with Brent's method).
 Both tolerances are parameters (:class:`LandingCriteria`).
 """
 
@@ -15,6 +16,7 @@ from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
 import numpy as np
+from scipy.optimize import brentq
 
 from uavland.model import potentials as pt
 from uavland.model.control import ControlLaw, accelerations
@@ -66,12 +68,28 @@ class TrajectoryDiagnostics(NamedTuple):
     clearance: dict[str, np.ndarray]  # kind -> (T,) smallest gap (m), NaN if nothing to measure
 
 
-def evaluate_trajectory(y: np.ndarray, params: Params, law: ControlLaw) -> TrajectoryDiagnostics:
+def evaluate_trajectory(
+    y: np.ndarray,
+    params: Params,
+    law: ControlLaw,
+    *,
+    compiled: bool = True,
+    interaction_radius: float | None = None,
+) -> TrajectoryDiagnostics:
     """L, dL/dt, the breakdown of L and the smallest gaps for each state row of y (T, 12 n).
 
     dL/dt is evaluated as the exact gradient of L dotted with the closed-loop xdot, so it is
     the true rate of change of L for any law (not the rate the law's designer assumed).
+    compiled: use the numba kernels when the law has one (the loop below is the reference);
+    interaction_radius: evaluate the cut L of :mod:`uavland.model.kernels` (compiled only).
     """
+    if compiled or interaction_radius is not None:
+        from uavland.backends.diagnostics import compiled_diagnostics
+        from uavland.integrate import compiled_model
+
+        model = compiled_model(params, law, interaction_radius)
+        if model is not None:
+            return compiled_diagnostics(y, model)
     T = y.shape[0]
     lyap = np.empty(T)
     rate = np.empty(T)
@@ -93,7 +111,7 @@ def evaluate_trajectory(y: np.ndarray, params: Params, law: ControlLaw) -> Traje
         dissipation[k] = -np.sum(delta * vel**2)
         gaps = pt.clearances(x, params)
         for kind, arr in zip(CLEARANCE_KINDS, gaps, strict=True):
-            if arr.size:
+            if arr.size and np.isfinite(np.min(arr)):  # n = 1: the pair matrix is all +inf
                 clearance[kind][k] = np.min(arr)
     # A kind with nothing to measure (q = 0, or n = 1 for pairs) stays NaN.
     return TrajectoryDiagnostics(lyap, rate, dissipation, breakdown, clearance)
@@ -144,12 +162,28 @@ class Metrics:
         return asdict(self)
 
 
-def _landing_time(t: np.ndarray, landed: np.ndarray) -> float | None:
+def _landing_margin(result, i: int, t: float) -> float:
+    """<= 0 where pair i meets both landing tolerances at time t (dense output)."""
+    s = result.at(t)
+    point = landing_point(s.platform_pos, result.scenario.params)[i]
+    err = np.linalg.norm(s.uav_pos[i] - point) / result.landing.position_tol
+    speed = np.linalg.norm(s.uav_vel[i] - s.platform_vel[i]) / result.landing.speed_tol
+    return max(err, speed) - 1.0
+
+
+def _landing_time(result, i: int, landed: np.ndarray) -> float | None:
+    """First time from which pair i stays landed to the end; refined between samples."""
+    t = result.t
     if landed.size == 0 or not landed[-1]:
         return None
     not_landed = np.nonzero(~landed)[0]
-    first = 0 if not_landed.size == 0 else not_landed[-1] + 1
-    return float(t[first])
+    if not_landed.size == 0:
+        return float(t[0])
+    k = not_landed[-1]
+    lo, hi = float(t[k]), float(t[k + 1])
+    if _landing_margin(result, i, lo) > 0 >= _landing_margin(result, i, hi):
+        return float(brentq(lambda tt: _landing_margin(result, i, tt), lo, hi, xtol=1e-9))
+    return hi
 
 
 def compute_metrics(result) -> Metrics:
@@ -165,7 +199,7 @@ def compute_metrics(result) -> Metrics:
     )
     pairs = []
     for i in range(params.n):
-        landing_time = _landing_time(result.t, landed[:, i])
+        landing_time = _landing_time(result, i, landed[:, i])
         pairs.append(
             PairMetrics(
                 pair=i,

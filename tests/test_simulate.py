@@ -1,0 +1,325 @@
+"""Simulation-level checks: the Lyapunov identity, events, edge cases, Result behaviour."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import uavland
+from uavland.model import control, potentials
+from uavland.model.state import pack
+
+EPS = np.finfo(float).eps
+
+
+def state_at(result, t):
+    s = result.at(t)
+    return pack(s.uav_pos, s.uav_vel, s.platform_pos, s.platform_vel)
+
+
+def rate_terms(result, k):
+    """grad L . velocity and the closed-loop acceleration at sample k."""
+    params = result.scenario.params
+    x = result.y[k]
+    vel = np.concatenate([result.uav_vel[k], result.platform_vel[k]])
+    grad = potentials.gradient(x, params)
+    acc = control.accelerations(x, params, control.get_law(result.law))
+    return x, vel, grad, acc
+
+
+# --- the Lyapunov identity along Table I (exact law) ------------------------------------------
+
+
+def test_exact_law_lyapunov_never_rises(table1_exact):
+    L = table1_exact.lyapunov
+    # Each sample is an exact evaluation of L on a state carrying local error <= rtol-scaled;
+    # a rise above rtol * L(0) would be a real increase, not solver noise.
+    assert np.max(np.diff(L)) <= table1_exact.rtol * L[0]
+    assert table1_exact.metrics.lyapunov_max_rise <= table1_exact.rtol * L[0]
+    assert L[-1] < 1e-3 * L[0]
+
+
+def test_exact_law_rate_equals_dissipation_to_rounding(table1_exact):
+    r = table1_exact
+    for k in range(0, r.t.size, 7):
+        _, vel, grad, acc = rate_terms(r, k)
+        delta = np.concatenate([r.scenario.params.delta_uav, r.scenario.params.delta_platform])
+        # rate = g.v + v.(-(delta v + g)): the g.v terms cancel; rounding is eps times their size.
+        scale = np.sum(np.abs(grad * vel)) + np.sum(delta * vel**2)
+        assert abs(r.lyapunov_rate[k] - r.dissipation[k]) <= 64 * EPS * scale + 1e-300
+    assert np.all(r.lyapunov_rate <= 0.0)
+
+
+def test_integral_of_rate_matches_change_of_L(table1_exact):
+    """int_0^T dL/dt dt (Gauss-Legendre on each step's dense output) = L(T) - L(0)."""
+    r = table1_exact
+    nodes, weights = np.polynomial.legendre.leggauss(4)
+    params = r.scenario.params
+    delta = np.concatenate([params.delta_uav, params.delta_platform])
+    total = 0.0
+    for a, b in zip(r.t[:-1], r.t[1:], strict=True):
+        for xi, w in zip(nodes, weights, strict=True):
+            s = r.at(0.5 * (a + b) + 0.5 * (b - a) * xi)
+            vel = np.concatenate([s.uav_vel, s.platform_vel])
+            total += 0.5 * (b - a) * w * -np.sum(delta * vel**2)
+    change = r.lyapunov[-1] - r.lyapunov[0]
+    # The dense output is accurate to the solver tolerance; measured agreement is ~6e-13 L(0).
+    assert abs(total - change) <= r.rtol * abs(r.lyapunov[0])
+
+
+def test_no_body_leaves_the_domain(table1_exact):
+    for kind, gaps in table1_exact.clearance.items():
+        assert np.all(gaps > 0), kind
+
+
+def test_table1_outcome(table1_exact):
+    """Both UAVs land, both platforms end inside their target spheres (README numbers)."""
+    m = table1_exact.metrics
+    assert table1_exact.status is uavland.Status.LANDED
+    assert all(p.landed and p.inside_target for p in m.pairs)
+    assert all(p.final_landing_error <= table1_exact.landing.position_tol for p in m.pairs)
+
+
+# --- the printed law ---------------------------------------------------------------------------
+
+
+def test_paper_law_rate_departs_as_documented(table1_paper):
+    """dL/dt - (-sum delta v^2) = (grad L - f_printed) . v, and it is not zero (docs/model.md)."""
+    r = table1_paper
+    params = r.scenario.params
+    printed = control.PaperLaw()
+    departures = []
+    for k in range(0, r.t.size, 5):
+        x, vel, grad, _ = rate_terms(r, k)
+        predicted = np.sum((grad - printed.force(x, params)) * vel)
+        scale = np.sum(np.abs(grad * vel)) + np.sum(np.abs(r.dissipation[k]))
+        assert abs((r.lyapunov_rate[k] - r.dissipation[k]) - predicted) <= 64 * EPS * scale
+        departures.append(abs(predicted) / (scale + 1e-300))
+    # The departure is orders of magnitude above rounding at some point of the run.
+    assert max(departures) > 1e6 * EPS
+
+
+# --- events: collisions and wall strikes are reported, never integrated through ------------------
+
+
+def one_pair(uav, velocity, obstacles=(), **gains):
+    return uavland.Scenario(
+        name="event-test",
+        workspace=(200, 200, 120),
+        pairs=[
+            {
+                "uav": {"position": uav, "velocity": velocity, "radius": 1},
+                "platform": {"position": (30, 30, 10), "radius": 4},
+                "target": {"position": (170, 170, 10)},
+                "gains": gains,
+            }
+        ],
+        obstacles=list(obstacles),
+    )
+
+
+def assert_all_finite(result):
+    for name in ("t", "y", "lyapunov", "lyapunov_rate", "dissipation"):
+        assert np.all(np.isfinite(getattr(result, name))), name
+
+
+def test_collision_with_obstacle_is_reported():
+    sc = one_pair(
+        (100, 100, 75),
+        (0, 0, -50),
+        obstacles=[{"center": (100, 100, 60), "radius": 10}],
+        alpha=1e-12,
+        delta_uav=0.1,
+    )
+    r = uavland.simulate(sc, t_end=10.0)
+    assert r.status is uavland.Status.COLLISION
+    assert (r.contact.body, r.contact.other) == ("uav 0", "obstacle 0")
+    assert "uav 0 touched obstacle 0" in r.message
+    # Stopped at the contact: 4 m gap at ~50 m/s, so about 0.08 s in.
+    assert 0.05 < r.contact_time < 0.12
+    assert r.t[-1] == pytest.approx(r.contact_time)
+    gap = potentials.clearances(r.y[-1], sc.params).uav_obstacle.min()
+    assert abs(gap) <= 1e-6
+    assert np.all(r.clearance["uav_obstacle"][:-1] > 0)
+    assert_all_finite(r)
+
+
+def test_wall_strike_is_out_of_bounds():
+    sc = one_pair((100, 100, 114), (0, 0, 60), beta=1e-12, delta_uav=0.1)
+    r = uavland.simulate(sc, t_end=10.0)
+    assert r.status is uavland.Status.OUT_OF_BOUNDS
+    assert (r.contact.body, r.contact.other) == ("uav 0", "wall z = max")
+    assert_all_finite(r)
+
+
+def test_uav_uav_collision_names_both():
+    sc = uavland.Scenario(
+        workspace=(200, 200, 120),
+        pairs=[
+            {
+                "uav": {"position": (95, 100, 80), "velocity": (40, 0, 0), "radius": 1},
+                "platform": {"position": (30, 30, 10), "radius": 4},
+                "target": {"position": (170, 170, 10)},
+            },
+            {
+                "uav": {"position": (105, 100, 80), "velocity": (-40, 0, 0), "radius": 1},
+                "platform": {"position": (30, 170, 10), "radius": 4},
+                "target": {"position": (170, 30, 10)},
+            },
+        ],
+        gains={"zeta": 1e-12, "delta_uav": 0.1},
+    )
+    r = uavland.simulate(sc, t_end=5.0)
+    assert r.status is uavland.Status.COLLISION
+    assert {r.contact.body, r.contact.other} == {"uav 0", "uav 1"}
+    assert_all_finite(r)
+
+
+def test_throw_raises_on_collision():
+    sc = one_pair((100, 100, 114), (0, 0, 60), beta=1e-12, delta_uav=0.1)
+    with pytest.raises(uavland.SimulationFailed, match="out_of_bounds"):
+        uavland.simulate(sc, t_end=10.0, throw=True)
+
+
+# --- edge cases ---------------------------------------------------------------------------------
+
+
+def test_single_pair_without_obstacles_lands():
+    sc = uavland.Scenario(
+        workspace=(100, 100, 60),
+        pairs=[
+            {
+                "uav": {"position": (20, 20, 50), "radius": 1},
+                "platform": {"position": (20, 30, 10), "radius": 4},
+                "target": {"position": (70, 70, 10)},
+            }
+        ],
+    )
+    r = uavland.simulate(sc, t_end=2200.0)
+    assert r.status is uavland.Status.LANDED
+    assert r.metrics.min_clearance["uav_obstacle"] is None
+    assert r.metrics.min_clearance["uav_uav"] is None
+    assert np.max(np.diff(r.lyapunov)) <= r.rtol * r.lyapunov[0]
+
+
+def mirrored(y0: float, y1: float, target_y0: float, target_y1: float) -> uavland.Scenario:
+    def pair(y, ty):
+        return {
+            "uav": {"position": (30, y, 100), "radius": 1},
+            "platform": {"position": (30, y, 10), "radius": 4},
+            "target": {"position": (180, ty, 10)},
+        }
+
+    return uavland.Scenario(
+        workspace=(210, 150, 120),
+        pairs=[pair(y0, target_y0), pair(y1, target_y1)],
+        obstacles=[{"center": (100, 75, 21), "radius": 15}],
+    )
+
+
+def test_mirror_symmetric_scenario_gives_mirror_trajectories():
+    """Pair 1 is pair 0 reflected in the plane y = 75; so must its trajectory be."""
+    sc = mirrored(40.0, 110.0, 50.0, 100.0)
+    r = uavland.simulate(sc, t_end=400.0)
+    assert r.status.ok
+    mirror = np.array([1.0, -1.0, 1.0])
+    offset = np.array([0.0, 150.0, 0.0])
+    for t in (5.0, 50.0, 200.0, 400.0):
+        s = r.at(t)
+        np.testing.assert_allclose(
+            s.uav_pos[1], s.uav_pos[0] * mirror + offset, rtol=0, atol=1e3 * r.rtol * 150
+        )
+        np.testing.assert_allclose(
+            s.platform_pos[1], s.platform_pos[0] * mirror + offset, rtol=0, atol=1e3 * r.rtol * 150
+        )
+
+
+def test_relabelling_pairs_relabels_trajectories(paper):
+    swapped = paper.with_updates(pairs=[paper.pairs[1], paper.pairs[0]])
+    a = uavland.simulate(paper, t_end=100.0)
+    b = uavland.simulate(swapped, t_end=100.0)
+    for t in (10.0, 100.0):
+        sa, sb = a.at(t), b.at(t)
+        np.testing.assert_allclose(sb.uav_pos[::-1], sa.uav_pos, rtol=0, atol=1e3 * a.rtol * 210)
+        np.testing.assert_allclose(
+            sb.platform_pos[::-1], sa.platform_pos, rtol=0, atol=1e3 * a.rtol * 210
+        )
+
+
+# --- Result -------------------------------------------------------------------------------------
+
+
+def test_at_reproduces_the_stored_samples(table1_exact):
+    r = table1_exact
+    for k in (0, 1, r.t.size // 2, r.t.size - 1):
+        np.testing.assert_allclose(state_at(r, r.t[k]), r.y[k], rtol=1e-12, atol=1e-12)
+    snap = r.at(40.0)
+    assert snap.uav_pos.shape == (2, 3)
+    assert snap.lyapunov == pytest.approx(potentials.lyapunov(state_at(r, 40.0), r.scenario.params))
+    with pytest.raises(ValueError, match="outside the run"):
+        r.at(r.t[-1] + 1.0)
+
+
+def test_t_eval_samples_exactly_those_times(paper, table1_exact):
+    times = np.array([0.0, 40.0, 410.0, 2200.0])
+    r = uavland.simulate(paper, t_eval=times)
+    np.testing.assert_array_equal(r.t, times)
+    for k, t in enumerate(times):
+        np.testing.assert_allclose(
+            r.y[k], state_at(table1_exact, t), rtol=0, atol=1e3 * r.rtol * 210
+        )
+
+
+def test_save_load_round_trip(tmp_path, table1_exact):
+    path = table1_exact.save(tmp_path / "run.npz")
+    loaded = uavland.Result.load(path)
+    for name in ("t", "y", "lyapunov", "lyapunov_rate", "dissipation", "uav_pos"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(table1_exact, name))
+    assert loaded.status is table1_exact.status
+    assert loaded.scenario == table1_exact.scenario
+    a, b = loaded.metrics.to_dict(), table1_exact.metrics.to_dict()
+    # Landing times are refined on the interpolant (Hermite after load, solver dense output
+    # before), so they agree to interpolation accuracy; everything else is identical.
+    for pa, pb in zip(a.pop("pairs"), b.pop("pairs"), strict=True):
+        assert pa.pop("landing_time") == pytest.approx(pb.pop("landing_time"), abs=1e-3)
+        assert pa == pb
+    assert a == b
+    assert list(tmp_path.iterdir()) == [path]  # no temp file left behind
+    # Without the solver's dense output, at() is a cubic Hermite spline through the steps.
+    t_mid = 0.5 * (table1_exact.t[10] + table1_exact.t[11])
+    np.testing.assert_allclose(
+        loaded.at(t_mid).uav_pos, table1_exact.at(t_mid).uav_pos, rtol=1e-6, atol=1e-6
+    )
+
+
+def test_landing_tolerances_are_parameters(paper):
+    loose = uavland.simulate(paper, t_end=2200.0, landing=uavland.LandingCriteria(1.0, 0.1))
+    tight = uavland.simulate(paper, t_end=2200.0, landing=uavland.LandingCriteria(0.01, 0.001))
+    for a, b in zip(loose.metrics.pairs, tight.metrics.pairs, strict=True):
+        assert a.landing_time is not None
+        assert b.landing_time is None or b.landing_time > a.landing_time
+    with pytest.raises(ValueError, match="position_tol"):
+        uavland.LandingCriteria(position_tol=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"t_end": -1.0}, "t_end"),
+        ({"rtol": 0.0}, "rtol"),
+        ({"atol": float("nan")}, "atol"),
+        ({"law": "nope"}, "unknown law"),
+        ({"solver": "euler"}, "unknown solver"),
+        ({"t_eval": [0.0, 5000.0]}, "t_eval"),
+    ],
+)
+def test_bad_arguments_name_the_parameter(paper, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        uavland.simulate(paper, **{"t_end": 10.0, **kwargs})
+
+
+def test_initial_overlap_is_rejected(paper):
+    data = paper.model_dump()
+    data["pairs"][0]["uav"]["position"] = (150, 100, 35)  # inside obstacle 0
+    with pytest.raises(ValueError, match=r"pairs\[0\]\.uav\.position: inside obstacle 0"):
+        uavland.Scenario.model_validate(data)
