@@ -76,7 +76,7 @@ def suggest(word: str, choices: Sequence[str]) -> str:
 
 
 # -- YAML -------------------------------------------------------------------------------------
-class _Loader(yaml.SafeLoader):
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
     """SafeLoader that rejects duplicate keys and reads ``1e-8`` as a float (YAML 1.2 style;
     PyYAML's YAML 1.1 rules would read it as the string "1e-8")."""
 
@@ -107,7 +107,7 @@ def _construct_mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = Fal
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-class _Dumper(yaml.SafeDumper):
+class _Dumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
     """Block-style mappings, flow-style lists of numbers: ``position: [30, 20, 100]``."""
 
 
@@ -401,6 +401,9 @@ def atomic_dir(final: str | os.PathLike) -> Iterator[Path]:
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp"))
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; a run folder is ordinary
         yield tmp
         os.rename(tmp, final)  # fails (and cleans up) if final appeared meanwhile
     except BaseException:

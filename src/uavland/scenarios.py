@@ -13,7 +13,17 @@ import numpy as np
 
 from uavland.scenario import Scenario
 
-__all__ = ["paper", "random", "BUILTIN", "get", "names"]
+__all__ = [
+    "paper",
+    "single",
+    "crossing",
+    "ring_8",
+    "cluttered",
+    "random",
+    "BUILTIN",
+    "get",
+    "names",
+]
 
 
 def paper() -> Scenario:
@@ -196,7 +206,134 @@ def random(
     return Scenario.model_validate(data)
 
 
-BUILTIN = {"paper": paper}
+def single() -> Scenario:
+    """One pair, no obstacles: the simplest landing (the plain attraction of eq. 4-5).
+
+    Table I's first pair alone in Table I's box: the platform drives from (30, 20) to its target
+    at (200, 130) while the UAV follows and settles on it. Measured (exact law, default
+    tolerances): LANDED, the pair lands at t = 1186 s, L 89597 -> 1.27.
+    """
+    return Scenario(
+        name="single",
+        workspace=(210.0, 150.0, 120.0),
+        pairs=[
+            {
+                "uav": {"position": (30, 20, 100), "radius": 1},
+                "platform": {"position": (30, 20, 10), "radius": 4},
+                "target": {"position": (200, 130, 10), "radius": 3},
+            }
+        ],
+    )
+
+
+def crossing() -> Scenario:
+    """Four pairs whose straight start-to-target paths all cross near the box's centre.
+
+    Platforms start on the four sides of a 210 m square and head for the opposite side, so the
+    platform-platform (psi) and UAV-UAV (zeta) avoidance terms must steer them around each
+    other. The 6 m offsets break the mirror symmetry (no head-on deadlock) but keep the quarter
+    turn symmetry, so the four pairs move as images of each other. Measured (exact law,
+    default tolerances): LANDED, all four land at t = 1240 s, closest platforms 6.8 m apart.
+    """
+    c = 105.0
+    starts = [(20, c + 6), (c - 6, 20), (190, c - 6), (c + 6, 190)]
+    targets = [(190, c + 6), (c - 6, 190), (20, c - 6), (c + 6, 20)]
+    heights = [100, 90, 80, 70]
+    return Scenario(
+        name="crossing",
+        workspace=(210.0, 210.0, 120.0),
+        pairs=[
+            {
+                "uav": {"position": (x, y, z), "radius": 1},
+                "platform": {"position": (x, y, 10), "radius": 4},
+                "target": {"position": (tx, ty, 10), "radius": 3},
+            }
+            for (x, y), (tx, ty), z in zip(starts, targets, heights, strict=True)
+        ],
+    )
+
+
+def ring_8() -> Scenario:
+    """Eight pairs on a circle of radius 80 m, each platform bound for the opposite point.
+
+    All eight straight paths meet at the centre: the hardest case of mutual avoidance here.
+    Starting angles are perturbed by up to 3 degrees so the run does not sit on the exactly
+    symmetric (and unstable) configuration; the UAVs fly at staggered heights. Measured
+    (exact law, default tolerances): LANDED, landing times 1429-1630 s, closest platforms
+    3.1 m apart (surface gap) as they pass the centre.
+    """
+    centre = np.array([110.0, 110.0])
+    k = np.arange(8)
+    angle = 2 * np.pi * k / 8 + np.deg2rad([0.0, 1.5, -2.0, 3.0, -1.0, 2.5, -3.0, 0.5])
+    start = centre + 80 * np.column_stack([np.cos(angle), np.sin(angle)])
+    target = centre - 80 * np.column_stack([np.cos(angle), np.sin(angle)])
+    height = 100 - 4 * (k % 4)
+    return Scenario(
+        name="ring-8",
+        workspace=(220.0, 220.0, 120.0),
+        pairs=[
+            {
+                "uav": {"position": (*start[i].round(3), float(height[i])), "radius": 1},
+                "platform": {"position": (*start[i].round(3), 10.0), "radius": 4},
+                "target": {"position": (*target[i].round(3), 10.0), "radius": 3},
+            }
+            for i in range(8)
+        ],
+    )
+
+
+def cluttered() -> Scenario:
+    """Three pairs crossing a field of ten obstacles resting on the ground (eq. 10-11).
+
+    The platforms must thread between obstacles of radius 8-14 m on their way across Table I's
+    box, so the varsigma (platform-obstacle) terms do most of the work. Measured (exact law,
+    default tolerances): LANDED, landing times 987-1151 s, every platform inside its target,
+    closest platform-obstacle gap 5.7 m. (Moving obstacle 9 to (35, 80, 9) traps pair 1 in a
+    local minimum of L short of its target: LbCS guarantees stability, not arrival.)
+    """
+    obstacles = [
+        ((60, 40, 12), 11),
+        ((65, 110, 13), 12),
+        ((95, 75, 10), 9),
+        ((120, 25, 9), 8),
+        ((125, 125, 11), 10),
+        ((140, 80, 15), 14),
+        ((170, 45, 10), 9),
+        ((175, 110, 12), 11),
+        ((100, 140, 9), 8),
+        ((90, 20, 9), 8),
+    ]
+    return Scenario(
+        name="cluttered",
+        workspace=(210.0, 150.0, 120.0),
+        pairs=[
+            {
+                "uav": {"position": (15, 20, 100), "radius": 1},
+                "platform": {"position": (15, 20, 10), "radius": 4},
+                "target": {"position": (195, 130, 10), "radius": 3},
+            },
+            {
+                "uav": {"position": (15, 130, 95), "radius": 1},
+                "platform": {"position": (15, 130, 10), "radius": 4},
+                "target": {"position": (195, 20, 10), "radius": 3},
+            },
+            {
+                "uav": {"position": (15, 60, 90), "radius": 1},
+                "platform": {"position": (15, 60, 10), "radius": 4},
+                "target": {"position": (195, 75, 10), "radius": 3},
+            },
+        ],
+        obstacles=[{"center": c, "radius": r} for c, r in obstacles],
+    )
+
+
+BUILTIN = {
+    "paper": paper,
+    "single": single,
+    "crossing": crossing,
+    "ring-8": ring_8,
+    "cluttered": cluttered,
+}
 
 
 def names() -> list[str]:
