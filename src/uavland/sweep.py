@@ -1,0 +1,224 @@
+"""Many runs on Dask: parameter grids and scenario lists. Built on simulate(); adds no model.
+
+    from uavland import scenarios, sweep
+    runs = sweep.grid(scenarios.paper(), {"gains.zeta": [1, 5, 25], "gains.alpha": [10, 100]})
+    table = sweep.run(runs, law="exact", t_end=400)   # one row per run
+    table.to_csv("sweep.csv")
+
+Each run becomes one Dask task (``dask.delayed``); ``scheduler`` picks where they run:
+"processes" (default, one process per core), "threads", "synchronous" (in this process, for
+debugging), or a ``dask.distributed.Client`` for a cluster. Only the summary row of each run
+comes back, never its trajectory, so memory does not grow with the horizon.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import os
+import re
+import tempfile
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from uavland.io import InputError, scenario_from_data
+from uavland.scenario import Scenario
+
+__all__ = ["SweepRun", "SweepTable", "grid", "run", "summary_row"]
+
+_PATH_TOKEN = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """One point of a sweep: a scenario and the parameter values that made it."""
+
+    scenario: Scenario
+    values: tuple[tuple[str, Any], ...] = ()
+
+
+def _parse_path(path: str) -> list[str | int]:
+    tokens: list[str | int] = []
+    rebuilt = ""
+    for name, index in _PATH_TOKEN.findall(path):
+        if name:
+            tokens.append(name)
+            rebuilt += ("." if rebuilt else "") + name
+        else:
+            tokens.append(int(index))
+            rebuilt += f"[{index}]"
+    if not tokens or rebuilt != path:
+        raise InputError(path, "not a field path (write e.g. gains.zeta or pairs[0].uav.radius)")
+    return tokens
+
+
+def _set_path(data: dict, path: str, value: Any) -> None:
+    """Set ``data`` at a dotted path such as ``gains.zeta`` or ``pairs[1].uav.radius``."""
+    tokens = _parse_path(path)
+    node: Any = data
+    created = False  # inside a section the file left out: any key, the model validates it
+    for token in tokens:
+        is_last = token is tokens[-1]
+        if (
+            isinstance(token, str)
+            and not created
+            and not (isinstance(node, dict) and token in node)
+        ):
+            raise InputError(path, f"no such field {token!r}")
+        if isinstance(token, int) and not (isinstance(node, list) and token < len(node)):
+            raise InputError(path, f"index {token} out of range")
+        if is_last:
+            node[token] = value
+        else:
+            if node[token] is None:  # e.g. pairs[0].gains left out: create it
+                node[token] = {}
+                created = True
+            node = node[token]
+
+
+def grid(base: Scenario, parameters: Mapping[str, Sequence[Any]]) -> list[SweepRun]:
+    """The Cartesian product of ``parameters`` applied to ``base``.
+
+    Keys are field paths of the scenario file (``gains.zeta``, ``gains.delta_platform``,
+    ``pairs[0].uav.position``, ``obstacles[1].radius`` ...). Every combination is validated up
+    front; an invalid one raises :class:`ScenarioError` naming the combination.
+    """
+    names = list(parameters)
+    runs = []
+    for combo in itertools.product(*(parameters[name] for name in names)):
+        data = base.model_dump()
+        values = tuple(zip(names, combo, strict=True))
+        for name, value in values:
+            _set_path(data, name, value)
+        label = ", ".join(f"{k}={v}" for k, v in values)
+        data["name"] = f"{base.name}[{label}]" if label else base.name
+        try:
+            scenario = scenario_from_data(data)
+        except InputError as err:
+            raise InputError(err.path, f"{err.problem} (sweep point {label})") from None
+        runs.append(SweepRun(scenario, values))
+    return runs
+
+
+def summary_row(result, values: Iterable[tuple[str, Any]] = (), wall_s: float = 0.0) -> dict:
+    """The flat summary of one run that a sweep keeps (JSON/CSV-friendly scalars)."""
+    m = result.metrics
+    row: dict[str, Any] = {"scenario": result.scenario.name}
+    for name, value in values:
+        row[name] = value if isinstance(value, (int, float, str, bool)) else str(value)
+    row.update(
+        status=result.status.value,
+        message=result.message,
+        t_final=result.t_final,
+        all_landed=m.all_landed,
+        lyapunov_initial=m.lyapunov_initial,
+        lyapunov_final=m.lyapunov_final,
+        lyapunov_max_rise=m.lyapunov_max_rise,
+        steps=m.steps,
+        nfev=m.nfev,
+        njev=m.njev,
+        wall_s=wall_s,
+    )
+    for kind, gap in m.min_clearance.items():
+        row[f"min_clearance_{kind}"] = gap
+    for p in m.pairs:
+        row[f"landing_time_{p.pair}"] = p.landing_time
+        row[f"inside_target_{p.pair}"] = p.inside_target
+    return row
+
+
+def _simulate_row(sweep_run: SweepRun, options: dict) -> dict:
+    from uavland.simulate import simulate
+
+    start = time.perf_counter()
+    result = simulate(sweep_run.scenario, **options)
+    return summary_row(result, sweep_run.values, time.perf_counter() - start)
+
+
+class SweepTable(list):
+    """The rows of a sweep (a list of dicts, one per run, in input order)."""
+
+    @property
+    def columns(self) -> list[str]:
+        seen: dict[str, None] = {}
+        for row in self:
+            seen.update(dict.fromkeys(row))
+        return list(seen)
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write the rows as CSV, atomically."""
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", newline="") as fh:
+                writer = csv.DictWriter(fh, fieldnames=self.columns)
+                writer.writeheader()
+                writer.writerows(self)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    def to_arrow(self):
+        """The rows as a ``pyarrow.Table``."""
+        import pyarrow as pa
+
+        columns = self.columns
+        return pa.table({c: [row.get(c) for row in self] for c in columns})
+
+    def to_parquet(self, path: str | os.PathLike) -> Path:
+        """Write the rows as Parquet, atomically."""
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
+        os.close(fd)
+        try:
+            pq.write_table(self.to_arrow(), tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+
+def run(
+    runs: Iterable[SweepRun | Scenario],
+    *,
+    scheduler: Any = "processes",
+    num_workers: int | None = None,
+    progress: bool = False,
+    **simulate_options: Any,
+) -> SweepTable:
+    """Simulate every run on Dask and return one summary row per run, in input order.
+
+    ``simulate_options`` go to :func:`uavland.simulate` (law, t_end, rtol, atol, solver,
+    landing ...). ``scheduler``: "processes", "threads", "synchronous", or a
+    ``dask.distributed.Client``. ``progress`` shows Dask's progress bar (local schedulers).
+    """
+    import dask
+
+    items = [r if isinstance(r, SweepRun) else SweepRun(r) for r in runs]
+    simulate_options.pop("progress", None)
+    simulate_options.pop("throw", None)
+    tasks = [dask.delayed(_simulate_row)(item, simulate_options) for item in items]
+    if not tasks:
+        return SweepTable()
+    if hasattr(scheduler, "compute") and hasattr(scheduler, "gather"):  # distributed Client
+        rows = scheduler.gather(scheduler.compute(tasks))
+        return SweepTable(rows)
+    kwargs = {"scheduler": scheduler}
+    if num_workers is not None:
+        kwargs["num_workers"] = num_workers
+    if progress:
+        from dask.diagnostics import ProgressBar
+
+        with ProgressBar():
+            rows = dask.compute(*tasks, **kwargs)
+    else:
+        rows = dask.compute(*tasks, **kwargs)
+    return SweepTable(rows)
