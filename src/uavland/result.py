@@ -37,6 +37,12 @@ __all__ = ["Status", "Snapshot", "SolverStats", "Result", "SimulationFailed"]
 FORMAT_VERSION = 1
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 class Status(str, Enum):
     """How a run ended."""
 
@@ -240,6 +246,7 @@ class Result:
         try:
             with os.fdopen(fd, "wb") as fh:
                 np.savez(fh, meta=np.array(json.dumps(self._meta())), **arrays)
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; keep the usual mode
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
