@@ -9,7 +9,18 @@ that events are checked on every step and nothing is integrated through a collis
 * if any gap is <= 0 the crossing time is located with Brent's method on the dense output, the
   run stops there with status COLLISION (body-obstacle or body-body) or OUT_OF_BOUNDS (a wall).
 
-The integrator here is scipy's ``Radau`` / ``BDF`` / ``LSODA`` (``scipy.integrate``).
+Back-ends (``solver=``), all with an analytic Jacobian and all returning the same output:
+
+* ``"cvode"`` (default): SUNDIALS CVODE BDF (scikit-sundae) on the compiled model
+  (:mod:`uavland.model.kernels`): ``"cvode-dense"`` (dense LU of the analytic Jacobian) for
+  n <= ``KRYLOV_MIN_N``, ``"cvode-krylov"`` (GMRES, per-pair block preconditioner) above;
+  collision and boundary events are a CVODE root function (see :mod:`uavland.backends.cvode`);
+* ``"radau"``, ``"bdf"``, ``"lsoda"``: scipy's steppers, the loop below, with the dense
+  analytic Jacobian (compiled when the law has a kernel, numpy otherwise);
+* ``"bdf-sparse"``: scipy BDF with the per-pair block-diagonal part of the Jacobian as a
+  sparse matrix (an approximate Newton matrix for large n; measured in docs/performance.md).
+
+benchmarks/ and docs/performance.md give the measurements behind the default.
 """
 
 from __future__ import annotations
@@ -26,9 +37,22 @@ from uavland.model.control import ControlLaw, closed_loop_rhs
 from uavland.model.jacobian import closed_loop_jacobian
 from uavland.scenario import Params
 
-__all__ = ["Contact", "IntegrationOutput", "integrate", "find_contact", "SOLVERS"]
+__all__ = [
+    "Contact",
+    "IntegrationOutput",
+    "integrate",
+    "find_contact",
+    "contact_from_kernels",
+    "SOLVERS",
+    "KRYLOV_MIN_N",
+]
 
-SOLVERS = {"radau": Radau, "bdf": BDF, "lsoda": LSODA}
+SCIPY_SOLVERS = {"radau": Radau, "bdf": BDF, "lsoda": LSODA, "bdf-sparse": BDF}
+SOLVERS = ("cvode", "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda", "bdf-sparse")
+
+# "cvode" switches from the dense direct solver to GMRES at this many pairs (measured:
+# benchmarks/results.json, "crossover" rows; docs/performance.md).
+KRYLOV_MIN_N = 40
 
 # Interior points of each step at which gaps are checked (fractions of the step).
 _INTERIOR_CHECKS = (0.25, 0.5, 0.75)
@@ -76,6 +100,31 @@ def find_contact(x: np.ndarray, params: Params) -> Contact:
     return Contact(other_kind, f"{body_kind} {i}", f"{other_kind} {j}", value)
 
 
+_KIND_OF = (
+    "uav_wall",
+    "uav_obstacle",
+    "uav_uav",
+    "platform_wall",
+    "platform_obstacle",
+    "platform_platform",
+)
+
+
+def contact_from_kernels(model, x: np.ndarray) -> Contact:
+    """Name the smallest gap of state x with the compiled model (any n)."""
+    gaps, where = model.gaps_where(x)
+    k = int(np.argmin(gaps))
+    body_kind, other_kind = _KIND_OF[k].split("_")
+    i, j = int(where[k, 0]), int(where[k, 1])
+    value = float(gaps[k])
+    if other_kind == "wall":
+        return Contact("wall", f"{body_kind} {i}", f"wall {_WALL_NAMES[j]}", value)
+    if other_kind == "obstacle":
+        return Contact("obstacle", f"{body_kind} {i}", f"obstacle {j}", value)
+    i, j = sorted((i, j))
+    return Contact(other_kind, f"{body_kind} {i}", f"{other_kind} {j}", value)
+
+
 def min_gap(x: np.ndarray, params: Params) -> float:
     """The smallest surface gap of state x over walls, obstacles and other bodies (m)."""
     return float(min(np.min(a) for a in pt.clearances(x, params) if a.size))
@@ -98,6 +147,7 @@ class IntegrationOutput:
     njev: int = 0
     nlu: int = 0
     stats: dict = field(default_factory=dict)
+    dense: object | None = None  # callable t -> state, when ``interpolants`` is empty
 
 
 def integrate(
@@ -106,37 +156,113 @@ def integrate(
     law: ControlLaw,
     t_end: float,
     *,
-    solver: str = "radau",
+    solver: str = "cvode",
     rtol: float = 1e-8,
     atol: float = 1e-10,
     t_eval: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
+    max_points: int | None = None,
+    interaction_radius: float | None = None,
 ) -> IntegrationOutput:
-    """Integrate the closed loop from t = 0 to t_end with a scipy stiff solver.
+    """Integrate the closed loop from t = 0 to t_end with the chosen back-end.
 
-    ``t_eval`` None keeps every accepted step; otherwise the state is sampled at those times
-    from each step's dense output (the last sample is the event time if the run stops early).
+    ``t_eval`` None keeps every accepted step (or at most ``max_points`` of them, evenly
+    thinned); otherwise the state is sampled at those times from the solver's interpolation
+    (the last sample is the event time if the run stops early). ``interaction_radius``
+    (metres) cuts the pair repulsion smoothly beyond that centre distance (compiled laws
+    only; see :mod:`uavland.model.kernels`).
     """
-    try:
-        method = SOLVERS[solver]
-    except KeyError:
-        raise ValueError(f"unknown solver {solver!r}; choose one of {sorted(SOLVERS)}") from None
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; choose one of {list(SOLVERS)}")
+    if max_points is not None and int(max_points) < 2:
+        raise ValueError(f"max_points: must be at least 2, got {max_points}")
+    model = compiled_model(params, law, interaction_radius)
+    if solver.startswith("cvode"):
+        if model is None:
+            raise ValueError(f"solver {solver!r}: law {law.name!r} has no compiled kernel")
+        from uavland.backends.cvode import integrate_cvode
 
-    def fun(_t, x):
-        return closed_loop_rhs(x, params, law)
+        linear = {"cvode-dense": "dense", "cvode-krylov": "krylov"}.get(solver)
+        if linear is None:
+            linear = "dense" if params.n < KRYLOV_MIN_N else "krylov"
+        return integrate_cvode(
+            x0,
+            model,
+            t_end,
+            linear=linear,
+            rtol=rtol,
+            atol=atol,
+            t_eval=t_eval,
+            max_points=max_points,
+            progress=progress,
+        )
+    return _integrate_scipy(
+        x0, params, law, t_end, solver, rtol, atol, t_eval, progress, max_points, model
+    )
 
-    def jac(_t, x):
-        return closed_loop_jacobian(x, params, law)
+
+def compiled_model(params: Params, law: ControlLaw, interaction_radius: float | None = None):
+    """The compiled kernels for this law, or None if the law has none (a user-defined law)."""
+    from uavland.model.control import ExactGradientLaw, PaperLaw
+    from uavland.model.kernels import Kernels
+
+    if type(law) not in (ExactGradientLaw, PaperLaw):
+        if interaction_radius is not None:
+            raise ValueError("interaction_radius: only the built-in 'exact' and 'paper' laws")
+        return None
+    return Kernels(params, law.name, interaction_radius)
+
+
+def _block_sparse_jacobian(model, x: np.ndarray):
+    """The per-pair diagonal blocks of the Jacobian as a CSR matrix (12 n, 12 n)."""
+    from scipy.sparse import bsr_matrix
+
+    blocks = model.block_jacobian(x)
+    n = blocks.shape[0]
+    return bsr_matrix((blocks, np.arange(n), np.arange(n + 1)), shape=(12 * n, 12 * n)).tocsc()
+
+
+def _integrate_scipy(
+    x0, params, law, t_end, solver, rtol, atol, t_eval, progress, max_points, model
+) -> IntegrationOutput:
+    method = SCIPY_SOLVERS[solver]
+    if model is not None:
+        kern = model
+
+        def fun(_t, x):
+            return kern.rhs(x)
+
+        if solver == "bdf-sparse":
+
+            def jac(_t, x):
+                return _block_sparse_jacobian(kern, x)
+
+        else:
+
+            def jac(_t, x):
+                return kern.jacobian(x)
+
+        def gap(x):
+            return kern.min_gap(x)
+
+    else:
+        if solver == "bdf-sparse":
+            raise ValueError(f"solver 'bdf-sparse': law {law.name!r} has no compiled kernel")
+
+        def fun(_t, x):
+            return closed_loop_rhs(x, params, law)
+
+        def jac(_t, x):
+            return closed_loop_jacobian(x, params, law)
+
+        def gap(x):
+            return min_gap(x, params)
+
+    from uavland.backends._record import Recorder
 
     ode = method(fun, 0.0, np.asarray(x0, dtype=float), t_end, rtol=rtol, atol=atol, jac=jac)
-    ts, ys, interpolants, step_times = [0.0], [ode.y.copy()], [], [0.0]
-    eval_times = None if t_eval is None else np.asarray(t_eval, dtype=float)
-    if eval_times is not None:
-        ts, ys = [], []
-        if eval_times.size and eval_times[0] <= 0.0:
-            ts.append(0.0)
-            ys.append(ode.y.copy())
-            eval_times = eval_times[eval_times > 0.0]
+    rec = Recorder(ode.y, t_eval, max_points)
+    interpolants, step_times = [], [0.0]
     steps, contact, contact_time, message = 0, None, None, ""
     success = True
     while ode.status == "running":
@@ -152,31 +278,26 @@ def integrate(
         dense = ode.dense_output()
         # Collision and boundary check on this step (never integrate through one).
         checks = [t_old + f * (ode.t - t_old) for f in _INTERIOR_CHECKS] + [ode.t]
-        crossed_at = next((tc for tc in checks if min_gap(dense(tc), params) <= 0.0), None)
+        crossed_at = next((tc for tc in checks if gap(dense(tc)) <= 0.0), None)
         t_stop = ode.t
         if crossed_at is not None:
             contact_time = brentq(
-                lambda tc, d=dense: min_gap(d(tc), params),
+                lambda tc, d=dense: gap(d(tc)),
                 t_old,
                 crossed_at,
                 xtol=1e-12,
                 rtol=1e-12,
             )
-            contact = find_contact(dense(contact_time), params)
+            x_hit = dense(contact_time)
+            contact = (
+                find_contact(x_hit, params) if model is None else contact_from_kernels(model, x_hit)
+            )
             t_stop = contact_time
-        interpolants.append(dense)
-        step_times.append(ode.t)
-        if eval_times is None:
-            ts.append(t_stop)
-            ys.append(dense(t_stop) if crossed_at is not None else ode.y.copy())
-        else:
-            take = eval_times[(eval_times > t_old) & (eval_times <= t_stop)]
-            if take.size:
-                ts.extend(take.tolist())
-                ys.extend(np.atleast_2d(dense(take).T))
-            if crossed_at is not None and (not ts or ts[-1] < t_stop):
-                ts.append(t_stop)
-                ys.append(dense(t_stop))
+        if max_points is None:  # each step's dense output is kept unless thinning
+            interpolants.append(dense)
+            step_times.append(ode.t)
+        y_stop = dense(t_stop) if crossed_at is not None else ode.y.copy()
+        rec.step(t_old, t_stop, y_stop, lambda ts, d=dense: d(ts).T, stopped=crossed_at is not None)
         if progress is not None:
             progress(t_stop)
         if crossed_at is not None:
@@ -184,9 +305,10 @@ def integrate(
             break
     if success and contact is None:
         message = "reached t_end"
+    t, y = rec.arrays()
     return IntegrationOutput(
-        t=np.asarray(ts, dtype=float),
-        y=np.asarray(ys, dtype=float).reshape(len(ts), -1),
+        t=t,
+        y=y,
         interpolants=interpolants,
         step_times=np.asarray(step_times),
         success=success,

@@ -31,10 +31,12 @@ def simulate(
     atol: float | None = None,
     t_eval: np.ndarray | None = None,
     *,
-    solver: str = "radau",
+    solver: str = "cvode",
     landing: LandingCriteria | None = None,
     progress: Callable[[float], None] | None = None,
     throw: bool = False,
+    max_points: int | None = None,
+    interaction_radius: float | None = None,
 ) -> Result:
     """Simulate the closed loop of eq. (3) + (15) from the scenario's initial state.
 
@@ -42,11 +44,19 @@ def simulate(
     t_end = 2200 s, law "exact", rtol 1e-8, atol 1e-10).
 
     t_eval: times (s) at which to store the state; None stores every accepted step.
-    solver: "radau" (default), "bdf" or "lsoda" (scipy.integrate), always with the analytic
-        Jacobian of :mod:`uavland.model.jacobian`.
+    solver: "cvode" (default: SUNDIALS CVODE BDF on the compiled model, dense LU for small n,
+        GMRES with a per-pair block preconditioner for n >= integrate.KRYLOV_MIN_N),
+        "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda" (scipy.integrate) or
+        "bdf-sparse"; always with an analytic Jacobian (see :mod:`uavland.integrate` and
+        docs/performance.md).
     landing: tolerances of the landing test (:class:`uavland.metrics.LandingCriteria`).
     progress: called with the simulated time after every accepted step.
     throw: raise :class:`uavland.result.SimulationFailed` unless the run reached t_end.
+    max_points: keep at most this many samples (every accepted step, evenly thinned as the
+        run goes); ``Result.at`` then interpolates between the kept samples (cubic Hermite).
+    interaction_radius: metres; pairs of bodies farther apart than this feel no mutual
+        repulsion (cut smoothed so L stays C^2; a departure from the paper, see
+        docs/performance.md). None (default) is the paper: all pairs interact.
 
     A collision, a wall strike or a solver failure is not an exception: the Result says so in
     ``status`` and ``message`` and holds the trajectory up to that moment.
@@ -72,8 +82,15 @@ def simulate(
         atol=atol,
         t_eval=t_eval,
         progress=progress,
+        max_points=max_points,
+        interaction_radius=interaction_radius,
     )
-    diag = evaluate_trajectory(out.y, params, control)
+    diag = evaluate_trajectory(out.y, params, control, interaction_radius=interaction_radius)
+    dense = out.dense
+    if out.interpolants:
+        dense = OdeSolution(out.step_times, out.interpolants)
+    elif dense is None and out.t.size >= 2:
+        dense = _sample_hermite(out, params, control, interaction_radius)
     result = Result(
         scenario=scenario,
         law=control.name,
@@ -93,7 +110,7 @@ def simulate(
         landing=landing,
         contact=out.contact,
         contact_time=out.contact_time,
-        dense=OdeSolution(out.step_times, out.interpolants) if out.interpolants else None,
+        dense=dense,
     )
     if not out.success:
         result.status = Status.SOLVER_FAILED
@@ -108,6 +125,17 @@ def simulate(
     if throw:
         result.raise_for_status()
     return result
+
+
+def _sample_hermite(out, params, control, interaction_radius):
+    """Cubic Hermite through the stored samples (compiled xdot), or None (Result's own)."""
+    from uavland.backends._record import HermiteDense
+    from uavland.integrate import compiled_model
+
+    model = compiled_model(params, control, interaction_radius)
+    if model is None:
+        return None
+    return HermiteDense(out.t, out.y, np.stack([model.rhs(x) for x in out.y]), None)
 
 
 __all__ += ["SimulationFailed"]

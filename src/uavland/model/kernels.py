@@ -1,0 +1,835 @@
+"""Compiled (numba, ``cache=True``) kernels of the model: RHS, L and its breakdown, Jacobian.
+
+These compute exactly what :mod:`uavland.model.potentials`, :mod:`uavland.model.control` and
+:mod:`uavland.model.jacobian` compute (tests compare the two to rounding); the numpy modules
+stay the readable reference, these are what the solvers call.
+
+Every term of eq. (14) is c * G * phi(H): G an owner auxiliary function (Gp_i or Gv_i), H an
+avoidance function (W, F or M) and phi(H) = 1 / H. With an *interaction radius* (see
+:class:`Kernels`) the pair terms use phi(M) = s(M) / M instead, where s is a C^2 quintic
+smoothstep falling from 1 to 0 as the centre distance of the two bodies goes from
+``r_in = cut_start * R`` to ``R``, so L stays C^2 and the exact law is still its gradient.
+That cut is a departure from the paper (docs/performance.md).
+
+For one term the force (gradient) and its derivative, with slots X, Y over the bodies that G
+and H depend on, are::
+
+    f_X  += c phi dGp_X  + [X in hrow] m c G phi' dH_X
+    J_XY += c phi d2G_XY + c phi' dGp_X dH_Y'
+            + [X in hrow] m (c phi' dH_X dG_Y' + c G phi'' dH_X dH_Y' + c G phi' d2H_XY)
+
+The exact law has dGp = dG, hrow = every slot, m = 1 (the Hessian of L). The printed law
+(``PaperLaw``) has dGp = the printed platform weight (zp - zv instead of the landing offset),
+hrow = the owner body only, m = 2 for pair terms (see :class:`uavland.model.control.PaperLaw`).
+
+State layout (:mod:`uavland.model.state`): x[12 i + 0:3] uav_pos_i, 3:6 uav_vel_i,
+6:9 platform_pos_i, 9:12 platform_vel_i. Body numbering as in potentials: UAV i -> i,
+platform i -> n + i.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from uavland.scenario import Params
+
+__all__ = [
+    "Kernels",
+    "LAW_CODES",
+    "BREAKDOWN_KEYS",
+    "neighbour_pairs",
+    "block_inverse",
+    "block_apply",
+]
+
+LAW_CODES = {"exact": 0, "paper": 1}
+
+BREAKDOWN_KEYS = (
+    "uav_attraction",
+    "platform_attraction",
+    "uav_walls",
+    "uav_obstacles",
+    "uav_uav",
+    "platform_walls",
+    "platform_obstacles",
+    "platform_platform",
+)
+
+# error_model="numpy": 1 / 0 gives inf (as numpy) instead of raising, e.g. at a contact.
+_jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+
+
+# -- the pair cut ------------------------------------------------------------------------------
+@_jit
+def _pair_phi(M, reach2, rc2_in, rc2):
+    """phi(M), phi'(M), phi''(M) of a pair term; rc2 <= 0 means no cut (phi = 1 / M)."""
+    inv = 1.0 / M
+    if rc2 <= 0.0:
+        return inv, -inv * inv, 2.0 * inv * inv * inv
+    m0 = 0.5 * (rc2_in - reach2)
+    m1 = 0.5 * (rc2 - reach2)
+    if M <= m0:
+        return inv, -inv * inv, 2.0 * inv * inv * inv
+    if M >= m1:
+        return 0.0, 0.0, 0.0
+    w = m1 - m0
+    t = (M - m0) / w
+    s = 1.0 - t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+    ds = -30.0 * t * t * (1.0 - t) * (1.0 - t) / w
+    dds = -60.0 * t * (1.0 - t) * (1.0 - 2.0 * t) / (w * w)
+    phi = s * inv
+    dphi = ds * inv - s * inv * inv
+    ddphi = dds * inv - 2.0 * ds * inv * inv + 2.0 * s * inv * inv * inv
+    return phi, dphi, ddphi
+
+
+# -- neighbour list (cell list) ------------------------------------------------------------------
+@_jit
+def _cell_pairs(pos, radius_cut):
+    """Unordered pairs (i < j) of rows of pos (m, 3) closer than radius_cut, via a cell list."""
+    m = pos.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for a in range(3):
+        lo[a] = pos[:, a].min()
+        hi[a] = pos[:, a].max()
+    dims = np.empty(3, dtype=np.int64)
+    for a in range(3):
+        dims[a] = max(1, int((hi[a] - lo[a]) / radius_cut) + 1)
+    ncell = dims[0] * dims[1] * dims[2]
+    cell = np.empty(m, dtype=np.int64)
+    cx = np.empty((m, 3), dtype=np.int64)
+    for i in range(m):
+        for a in range(3):
+            cx[i, a] = min(dims[a] - 1, int((pos[i, a] - lo[a]) / radius_cut))
+        cell[i] = (cx[i, 0] * dims[1] + cx[i, 1]) * dims[2] + cx[i, 2]
+    order = np.argsort(cell)
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(m):
+        start[cell[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    r2 = radius_cut * radius_cut
+    cap = 16 * m + 16
+    out = np.empty((cap, 2), dtype=np.int64)
+    k = 0
+    for i in range(m):
+        for dx in range(-1, 2):
+            gx = cx[i, 0] + dx
+            if gx < 0 or gx >= dims[0]:
+                continue
+            for dy in range(-1, 2):
+                gy = cx[i, 1] + dy
+                if gy < 0 or gy >= dims[1]:
+                    continue
+                for dz in range(-1, 2):
+                    gz = cx[i, 2] + dz
+                    if gz < 0 or gz >= dims[2]:
+                        continue
+                    c = (gx * dims[1] + gy) * dims[2] + gz
+                    for s in range(start[c], start[c + 1]):
+                        j = order[s]
+                        if j <= i:
+                            continue
+                        d2 = 0.0
+                        for a in range(3):
+                            t = pos[i, a] - pos[j, a]
+                            d2 += t * t
+                        if d2 < r2:
+                            if k == cap:
+                                grown = np.empty((2 * cap, 2), dtype=np.int64)
+                                grown[:k] = out[:k]
+                                out = grown
+                                cap *= 2
+                            out[k, 0] = i
+                            out[k, 1] = j
+                            k += 1
+    return out[:k].copy()
+
+
+@_jit
+def _all_pairs(m):
+    out = np.empty((m * (m - 1) // 2, 2), dtype=np.int64)
+    k = 0
+    for i in range(m):
+        for j in range(i + 1, m):
+            out[k, 0] = i
+            out[k, 1] = j
+            k += 1
+    return out
+
+
+def neighbour_pairs(pos: np.ndarray, radius: float | None) -> np.ndarray:
+    """Unordered index pairs (K, 2), i < j, of rows of pos (m, 3) closer than ``radius``.
+
+    ``radius`` None: all m (m - 1) / 2 pairs.
+    """
+    pos = np.ascontiguousarray(pos, dtype=float)
+    if radius is None:
+        return _all_pairs(pos.shape[0])
+    return _cell_pairs(pos, float(radius))
+
+
+# -- force (the law's f) -------------------------------------------------------------------------
+@_jit
+def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut):
+    """f (2 n, 3) of the law (0 exact, 1 paper) at state x (12 n,); also L's parts (8,).
+
+    ``pairs`` (K, 2) are the unordered pairs that interact (all of them without a cut);
+    ``cut`` = (R_in^2, R^2), both <= 0 for no cut.
+    """
+    f = np.zeros((2 * n, 3))
+    parts = np.zeros(8)
+    q = oc.shape[0]
+    Ap = np.zeros(n)
+    Av = np.zeros(n)
+    Gp = np.empty(n)
+    Gv = np.empty(n)
+    e = np.empty((n, 3))
+    d = np.empty((n, 3))
+    for i in range(n):
+        b = 12 * i
+        g1 = 0.0
+        g2 = 0.0
+        k1 = 0.0
+        k2 = 0.0
+        for a in range(3):
+            e[i, a] = x[b + a] - x[b + 6 + a]
+        e[i, 2] -= rv[i] + rp[i]
+        for a in range(3):
+            d[i, a] = x[b + 6 + a] - tgt[i, a]
+            g1 += e[i, a] * e[i, a]
+            g2 += d[i, a] * d[i, a]
+            k1 += x[b + 3 + a] * x[b + 3 + a]
+            k2 += x[b + 9 + a] * x[b + 9 + a]
+        Gp[i] = 0.5 * g1
+        Gv[i] = 0.5 * g2
+        parts[0] += 0.5 * (g1 + k1)
+        parts[1] += 0.5 * (g2 + k2)
+    for i in range(n):
+        b = 12 * i
+        for body in range(2):
+            off = 0 if body == 0 else 6
+            r = rp[i] if body == 0 else rv[i]
+            G = Gp[i] if body == 0 else Gv[i]
+            row = i if body == 0 else n + i
+            A = 0.0
+            # walls (eq. 8, 9): W = x_a - r or eta_a - x_a - r, dW = +-unit
+            for s in range(6):
+                a = s % 3
+                c = beta[i, s] if body == 0 else gamma[i, s]
+                if s < 3:
+                    H = x[b + off + a] - r
+                    sg = 1.0
+                else:
+                    H = eta[a] - x[b + off + a] - r
+                    sg = -1.0
+                A += c / H
+                f[row, a] -= c * G / (H * H) * sg
+                parts[2 + 3 * body] += c * G / H
+            # obstacles (eq. 10, 11)
+            for o in range(q):
+                c = alpha[i, o] if body == 0 else vs[i, o]
+                h2 = 0.0
+                for a in range(3):
+                    t = x[b + off + a] - oc[o, a]
+                    h2 += t * t
+                reach = r + ro[o]
+                H = 0.5 * (h2 - reach * reach)
+                A += c / H
+                w = c * G / (H * H)
+                for a in range(3):
+                    f[row, a] -= w * (x[b + off + a] - oc[o, a])
+                parts[3 + 3 * body] += c * G / H
+            if body == 0:
+                Ap[i] += A
+            else:
+                Av[i] += A
+    # pairs (eq. 12, 13): term ij is zeta_ij Gp_i phi(Mp_ij), owned by i
+    mult = 1.0 if law == 0 else 2.0
+    delta = np.empty(3)
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        for body in range(2):
+            off = 0 if body == 0 else 6
+            if body == 0:
+                reach = rp[i] + rp[j]
+                cij = zeta[i, j]
+                cji = zeta[j, i]
+                Gi = Gp[i]
+                Gj = Gp[j]
+            else:
+                reach = rv[i] + rv[j]
+                cij = psi[i, j]
+                cji = psi[j, i]
+                Gi = Gv[i]
+                Gj = Gv[j]
+            h2 = 0.0
+            for a in range(3):
+                delta[a] = x[12 * i + off + a] - x[12 * j + off + a]
+                h2 += delta[a] * delta[a]
+            reach2 = reach * reach
+            M = 0.5 * (h2 - reach2)
+            phi, dphi, _ = _pair_phi(M, reach2, cut[0], cut[1])
+            if phi == 0.0 and dphi == 0.0:
+                continue
+            ri = i if body == 0 else n + i
+            rj = j if body == 0 else n + j
+            if body == 0:
+                Ap[i] += cij * phi
+                Ap[j] += cji * phi
+            else:
+                Av[i] += cij * phi
+                Av[j] += cji * phi
+            parts[4 + 3 * body] += (cij * Gi + cji * Gj) * phi
+            bij = cij * Gi * dphi  # = m c G phi' / m, the H-gradient weight of term ij
+            bji = cji * Gj * dphi
+            if law == 0:
+                for a in range(3):
+                    f[ri, a] += (bij + bji) * delta[a]
+                    f[rj, a] -= (bij + bji) * delta[a]
+            else:
+                for a in range(3):
+                    f[ri, a] += mult * bij * delta[a]
+                    f[rj, a] -= mult * bji * delta[a]
+    for i in range(n):
+        b = 12 * i
+        for a in range(3):
+            f[i, a] += e[i, a] * (1.0 + Ap[i])
+            f[n + i, a] += d[i, a] * (1.0 + Av[i]) - e[i, a]
+            if law == 0:
+                f[n + i, a] -= e[i, a] * Ap[i]
+            else:
+                f[n + i, a] -= (x[b + a] - x[b + 6 + a]) * Ap[i]
+    return f, parts
+
+
+@_jit
+def _rhs_into(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut):
+    f, _ = _force(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut)
+    for i in range(n):
+        b = 12 * i
+        for a in range(3):
+            out[b + a] = x[b + 3 + a]
+            out[b + 6 + a] = x[b + 9 + a]
+            out[b + 3 + a] = -(delta[i, a] * x[b + 3 + a] + f[i, a])
+            out[b + 9 + a] = -(delta[n + i, a] * x[b + 9 + a] + f[n + i, a])
+
+
+# -- Jacobian of f -------------------------------------------------------------------------------
+@_jit
+def _term_jac(
+    out_diag, out_off, slot_body, ns, dG, dGp, dH, d2G, d2H, hrow, c, G, phi, dphi, ddphi, m, n
+):
+    """Add one term's df/dq blocks. slot_body[X]: body of slot X (ns slots).
+
+    out_diag (n, 2, 2, 3, 3): blocks within pair i (local 0 = UAV, 1 = platform);
+    out_off (2 n, 2 n, 3, 3) or a (1, 1, 3, 3) dummy: every block (dense mode when n > 0 rows).
+    """
+    dense = out_off.shape[0] > 1
+    for X in range(ns):
+        bx = slot_body[X]
+        for Y in range(ns):
+            by = slot_body[Y]
+            same_pair = (bx % n) == (by % n)
+            if not dense and not same_pair:
+                continue
+            for a in range(3):
+                for bb in range(3):
+                    v = c * dphi * dGp[X, a] * dH[Y, bb]
+                    if a == bb:
+                        v += c * phi * d2G[X, Y]
+                    if hrow[X]:
+                        w = c * dphi * dH[X, a] * dG[Y, bb] + c * G * ddphi * dH[X, a] * dH[Y, bb]
+                        if a == bb:
+                            w += c * G * dphi * d2H[X, Y]
+                        v += m * w
+                    if dense:
+                        out_off[bx, by, a, bb] += v
+                    else:
+                        out_diag[bx % n, bx // n, by // n, a, bb] += v
+
+
+@_jit
+def _force_jac(
+    x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, dense
+):
+    """df/dq. dense: (2 n, 2 n, 3, 3) full; else per-pair diagonal blocks (n, 2, 2, 3, 3).
+
+    In the per-pair mode only the couplings among the UAV and the platform of one pair are
+    kept (the block-diagonal preconditioner of the Krylov back-end).
+    """
+    q = oc.shape[0]
+    diag = np.zeros((n, 2, 2, 3, 3))
+    full = np.zeros((2 * n, 2 * n, 3, 3)) if dense else np.zeros((1, 1, 3, 3))
+    Gp = np.empty(n)
+    Gv = np.empty(n)
+    e = np.empty((n, 3))
+    ep = np.empty((n, 3))
+    d = np.empty((n, 3))
+    for i in range(n):
+        b = 12 * i
+        for a in range(3):
+            ep[i, a] = x[b + a] - x[b + 6 + a]
+            e[i, a] = ep[i, a]
+            d[i, a] = x[b + 6 + a] - tgt[i, a]
+        e[i, 2] -= rv[i] + rp[i]
+        Gp[i] = 0.5 * (e[i, 0] ** 2 + e[i, 1] ** 2 + e[i, 2] ** 2)
+        Gv[i] = 0.5 * (d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
+    # attraction Hessian (sum Gp + Gv)
+    for i in range(n):
+        for a in range(3):
+            if dense:
+                full[i, i, a, a] += 1.0
+                full[i, n + i, a, a] -= 1.0
+                full[n + i, i, a, a] -= 1.0
+                full[n + i, n + i, a, a] += 2.0
+            else:
+                diag[i, 0, 0, a, a] += 1.0
+                diag[i, 0, 1, a, a] -= 1.0
+                diag[i, 1, 0, a, a] -= 1.0
+                diag[i, 1, 1, a, a] += 2.0
+    slot_body = np.empty(3, dtype=np.int64)
+    dG = np.zeros((3, 3))
+    dGp = np.zeros((3, 3))
+    dH = np.zeros((3, 3))
+    d2G = np.zeros((3, 3))
+    d2H = np.zeros((3, 3))
+    hrow = np.zeros(3, dtype=np.bool_)
+    paper = law == 1
+    for i in range(n):
+        b = 12 * i
+        for body in range(2):
+            off = 0 if body == 0 else 6
+            r = rp[i] if body == 0 else rv[i]
+            dG[:] = 0.0
+            dGp[:] = 0.0
+            d2G[:] = 0.0
+            d2H[:] = 0.0
+            dH[:] = 0.0
+            hrow[:] = False
+            if body == 0:
+                ns = 2
+                slot_body[0] = i
+                slot_body[1] = n + i
+                G = Gp[i]
+                for a in range(3):
+                    dG[0, a] = e[i, a]
+                    dG[1, a] = -e[i, a]
+                    dGp[0, a] = e[i, a]
+                    dGp[1, a] = -ep[i, a] if paper else -e[i, a]
+                d2G[0, 0] = 1.0
+                d2G[0, 1] = -1.0
+                d2G[1, 0] = -1.0
+                d2G[1, 1] = 1.0
+            else:
+                ns = 1
+                slot_body[0] = n + i
+                G = Gv[i]
+                for a in range(3):
+                    dG[0, a] = d[i, a]
+                    dGp[0, a] = d[i, a]
+                d2G[0, 0] = 1.0
+            hrow[0] = True  # slot 0 is the H owner; H depends on no other slot here
+            for s in range(6):
+                a = s % 3
+                c = beta[i, s] if body == 0 else gamma[i, s]
+                for t in range(3):
+                    dH[0, t] = 0.0
+                if s < 3:
+                    H = x[b + off + a] - r
+                    dH[0, a] = 1.0
+                else:
+                    H = eta[a] - x[b + off + a] - r
+                    dH[0, a] = -1.0
+                inv = 1.0 / H
+                _term_jac(
+                    diag, full, slot_body, ns, dG, dGp, dH, d2G, d2H, hrow,
+                    c, G, inv, -inv * inv, 2.0 * inv**3, 1.0, n,
+                )  # fmt: skip
+            d2H[0, 0] = 1.0
+            for o in range(q):
+                c = alpha[i, o] if body == 0 else vs[i, o]
+                h2 = 0.0
+                for t in range(3):
+                    dH[0, t] = x[b + off + t] - oc[o, t]
+                    h2 += dH[0, t] ** 2
+                reach = r + ro[o]
+                H = 0.5 * (h2 - reach * reach)
+                inv = 1.0 / H
+                _term_jac(
+                    diag, full, slot_body, ns, dG, dGp, dH, d2G, d2H, hrow,
+                    c, G, inv, -inv * inv, 2.0 * inv**3, 1.0, n,
+                )  # fmt: skip
+    # pair terms: slots [owner's G bodies..., other body]
+    m = 1.0 if law == 0 else 2.0
+    for k in range(pairs.shape[0]):
+        for flip in range(2):
+            i = pairs[k, flip]
+            j = pairs[k, 1 - flip]
+            for body in range(2):
+                off = 0 if body == 0 else 6
+                dG[:] = 0.0
+                dGp[:] = 0.0
+                d2G[:] = 0.0
+                d2H[:] = 0.0
+                dH[:] = 0.0
+                hrow[:] = False
+                h2 = 0.0
+                delta0 = x[12 * i + off] - x[12 * j + off]
+                delta1 = x[12 * i + off + 1] - x[12 * j + off + 1]
+                delta2 = x[12 * i + off + 2] - x[12 * j + off + 2]
+                h2 = delta0 * delta0 + delta1 * delta1 + delta2 * delta2
+                if body == 0:
+                    reach = rp[i] + rp[j]
+                    c = zeta[i, j]
+                    G = Gp[i]
+                    ns = 3
+                    slot_body[0] = i
+                    slot_body[1] = n + i
+                    slot_body[2] = j
+                    for a in range(3):
+                        dG[0, a] = e[i, a]
+                        dG[1, a] = -e[i, a]
+                        dGp[0, a] = e[i, a]
+                        dGp[1, a] = -ep[i, a] if paper else -e[i, a]
+                    d2G[0, 0] = 1.0
+                    d2G[0, 1] = -1.0
+                    d2G[1, 0] = -1.0
+                    d2G[1, 1] = 1.0
+                    hslot_j = 2
+                else:
+                    reach = rv[i] + rv[j]
+                    c = psi[i, j]
+                    G = Gv[i]
+                    ns = 2
+                    slot_body[0] = n + i
+                    slot_body[1] = n + j
+                    for a in range(3):
+                        dG[0, a] = d[i, a]
+                        dGp[0, a] = d[i, a]
+                    d2G[0, 0] = 1.0
+                    hslot_j = 1
+                dH[0, 0] = delta0
+                dH[0, 1] = delta1
+                dH[0, 2] = delta2
+                for a in range(3):
+                    dH[hslot_j, a] = -dH[0, a]
+                d2H[0, 0] = 1.0
+                d2H[0, hslot_j] = -1.0
+                d2H[hslot_j, 0] = -1.0
+                d2H[hslot_j, hslot_j] = 1.0
+                hrow[0] = True
+                if not paper:
+                    for X in range(ns):
+                        hrow[X] = True
+                reach2 = reach * reach
+                M = 0.5 * (h2 - reach2)
+                phi, dphi, ddphi = _pair_phi(M, reach2, cut[0], cut[1])
+                if phi == 0.0 and dphi == 0.0 and ddphi == 0.0:
+                    continue
+                _term_jac(
+                    diag, full, slot_body, ns, dG, dGp, dH, d2G, d2H, hrow,
+                    c, G, phi, dphi, ddphi, m, n,
+                )  # fmt: skip
+    return diag, full
+
+
+@_jit
+def _dense_jac_into(x, J, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut):
+    """Closed-loop Jacobian (12 n, 12 n) written into J (zeroed here)."""
+    _, df = _force_jac(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut, True)
+    J[:, :] = 0.0
+    for bi in range(2 * n):
+        pi = bi % n
+        ri = 12 * pi + (0 if bi < n else 6)
+        for a in range(3):
+            J[ri + a, ri + 3 + a] = 1.0
+            J[ri + 3 + a, ri + 3 + a] = -delta[bi, a]
+        for bj in range(2 * n):
+            pj = bj % n
+            cj = 12 * pj + (0 if bj < n else 6)
+            for a in range(3):
+                for b in range(3):
+                    J[ri + 3 + a, cj + b] = -df[bi, bj, a, b]
+
+
+@_jit
+def _block_jac(x, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut):
+    """Per-pair diagonal blocks (n, 12, 12) of the closed-loop Jacobian."""
+    blocks, _ = _force_jac(
+        x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut, False
+    )
+    out = np.zeros((n, 12, 12))
+    for i in range(n):
+        for lb in range(2):
+            r0 = 6 * lb
+            for a in range(3):
+                out[i, r0 + a, r0 + 3 + a] = 1.0
+                out[i, r0 + 3 + a, r0 + 3 + a] = -delta[i + lb * n, a]
+            for lc in range(2):
+                c0 = 6 * lc
+                for a in range(3):
+                    for b in range(3):
+                        out[i, r0 + 3 + a, c0 + b] = -blocks[i, lb, lc, a, b]
+    return out
+
+
+@_jit
+def block_inverse(blocks, gamma):
+    """(I - gamma J_ii)^-1 for each 12 x 12 block J_ii of blocks (n, 12, 12)."""
+    n = blocks.shape[0]
+    inv = np.empty_like(blocks)
+    eye = np.eye(12)
+    for i in range(n):
+        inv[i] = np.linalg.inv(eye - gamma * blocks[i])
+    return inv
+
+
+@_jit
+def block_apply(inv, r, z):
+    """z (12 n,) = blockdiag(inv) @ r (12 n,); inv (n, 12, 12)."""
+    n = inv.shape[0]
+    for i in range(n):
+        for a in range(12):
+            s = 0.0
+            for b in range(12):
+                s += inv[i, a, b] * r[12 * i + b]
+            z[12 * i + a] = s
+
+
+# -- clearances ----------------------------------------------------------------------------------
+@_jit
+def _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs):
+    """Smallest gap of each kind (6,) in the order of metrics.CLEARANCE_KINDS (inf if none),
+    and where it is (6, 2): (body pair i, wall index 0..5 / obstacle / other pair j)."""
+    out = np.full(6, np.inf)
+    where = np.full((6, 2), -1, dtype=np.int64)
+    q = oc.shape[0]
+    for i in range(n):
+        for body in range(2):
+            off = 0 if body == 0 else 6
+            r = rp[i] if body == 0 else rv[i]
+            for a in range(3):
+                p = x[12 * i + off + a]
+                for side in range(2):
+                    g = p - r if side == 0 else eta[a] - p - r
+                    if g < out[3 * body]:
+                        out[3 * body] = g
+                        where[3 * body, 0] = i
+                        where[3 * body, 1] = a + 3 * side
+            for o in range(q):
+                h2 = 0.0
+                for a in range(3):
+                    t = x[12 * i + off + a] - oc[o, a]
+                    h2 += t * t
+                g = np.sqrt(h2) - r - ro[o]
+                if g < out[3 * body + 1]:
+                    out[3 * body + 1] = g
+                    where[3 * body + 1, 0] = i
+                    where[3 * body + 1, 1] = o
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        for body in range(2):
+            off = 0 if body == 0 else 6
+            reach = rp[i] + rp[j] if body == 0 else rv[i] + rv[j]
+            h2 = 0.0
+            for a in range(3):
+                t = x[12 * i + off + a] - x[12 * j + off + a]
+                h2 += t * t
+            g = np.sqrt(h2) - reach
+            if g < out[3 * body + 2]:
+                out[3 * body + 2] = g
+                where[3 * body + 2, 0] = i
+                where[3 * body + 2, 1] = j
+    return out, where
+
+
+@_jit
+def _gaps(x, n, rp, rv, eta, oc, ro, pairs):
+    return _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs)[0]
+
+
+@_jit
+def _min_gap(x, n, rp, rv, eta, oc, ro, pairs):
+    return _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs)[0].min()
+
+
+@_jit
+def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut):
+    """Per sample: L parts (T, 8), dL/dt (T,), -sum(delta v^2) (T,), smallest gaps (T, 6)."""
+    T = Y.shape[0]
+    parts = np.empty((T, 8))
+    rate = np.empty(T)
+    diss = np.empty(T)
+    gaps = np.empty((T, 6))
+    for k in range(T):
+        x = Y[k]
+        grad, pk = _force(x, n, 0, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut)
+        if law == 0:
+            f = grad
+        else:
+            f, _ = _force(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut)
+        parts[k] = pk
+        r = 0.0
+        s = 0.0
+        for bi in range(2 * n):
+            base = 12 * (bi % n) + (3 if bi < n else 9)
+            for a in range(3):
+                v = x[base + a]
+                acc = -(delta[bi, a] * v + f[bi, a])
+                r += grad[bi, a] * v + v * acc
+                s -= delta[bi, a] * v * v
+        rate[k] = r
+        diss[k] = s
+        gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr)
+    return parts, rate, diss, gaps
+
+
+@dataclass
+class Kernels:
+    """The compiled model of one scenario and law, as callables over state vectors.
+
+    params: the scenario's :class:`~uavland.scenario.Params`; law: "exact" or "paper";
+    interaction_radius: None (all pairs interact, the paper) or R in metres: two bodies
+    whose centres are farther apart than R feel no mutual repulsion, with the term faded out
+    smoothly from ``cut_start * R`` to R (see the module docstring).
+    """
+
+    params: Params
+    law: str = "exact"
+    interaction_radius: float | None = None
+    cut_start: float = 0.5
+
+    def __post_init__(self):
+        if self.law not in LAW_CODES:
+            raise ValueError(f"law: no compiled kernel for {self.law!r}; one of {list(LAW_CODES)}")
+        p = self.params
+        self.n = p.n
+        self.code = LAW_CODES[self.law]
+        c = np.ascontiguousarray
+        self.delta = c(np.concatenate([p.delta_uav, p.delta_platform], axis=0), dtype=float)
+        self._args = (
+            c(p.uav_radius, dtype=float),
+            c(p.platform_radius, dtype=float),
+            c(p.target, dtype=float),
+            c(p.workspace, dtype=float),
+            c(p.obstacle_center, dtype=float).reshape(-1, 3),
+            c(p.obstacle_radius, dtype=float),
+            c(p.beta, dtype=float),
+            c(p.gamma, dtype=float),
+            c(p.alpha, dtype=float).reshape(p.n, -1),
+            c(p.varsigma, dtype=float).reshape(p.n, -1),
+            c(p.zeta, dtype=float),
+            c(p.psi, dtype=float),
+        )
+        R = self.interaction_radius
+        if R is None:
+            self.cut = np.array([-1.0, -1.0])
+            self._all = _all_pairs(self.n)
+        else:
+            R = float(R)
+            if not (np.isfinite(R) and R > 0):
+                raise ValueError(f"interaction_radius: must be a positive number, got {R}")
+            rmax = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
+            if self.cut_start * R <= rmax:
+                raise ValueError(
+                    f"interaction_radius: must exceed {rmax / self.cut_start:g} m "
+                    f"(the cut must start beyond contact distance {rmax:g} m)"
+                )
+            self.cut = np.array([(self.cut_start * R) ** 2, R**2])
+            self._all = None
+
+    # the pairs that interact at state x: all of them, or the neighbours within R
+    def pairs(self, x: np.ndarray) -> np.ndarray:
+        """Unordered pairs (K, 2) of pair indices whose UAVs or platforms may interact at x."""
+        if self._all is not None:
+            return self._all
+        blocks = np.asarray(x, dtype=float).reshape(self.n, 4, 3)
+        uav = neighbour_pairs(blocks[:, 0], self.interaction_radius)
+        plat = neighbour_pairs(blocks[:, 2], self.interaction_radius)
+        both = np.concatenate([uav, plat])
+        if both.shape[0] == 0:
+            return both
+        return np.unique(both, axis=0)
+
+    def force(self, x: np.ndarray) -> np.ndarray:
+        """The law's f, shape (2 n, 3)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        return _force(x, self.n, self.code, *self._args, self.pairs(x), self.cut)[0]
+
+    def rhs(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """dx/dt (12 n,) at state x (12 n,)."""
+        x = np.asarray(x, dtype=float)
+        if out is None:
+            out = np.empty_like(x)
+        _rhs_into(x, out, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
+        return out
+
+    def breakdown(self, x: np.ndarray) -> dict[str, float]:
+        """L split into the parts of ``BREAKDOWN_KEYS`` (as potentials.lyapunov_breakdown)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        parts = _force(x, self.n, 0, *self._args, self.pairs(x), self.cut)[1]
+        return dict(zip(BREAKDOWN_KEYS, parts.tolist(), strict=True))
+
+    def lyapunov(self, x: np.ndarray) -> float:
+        """L(x) of eq. (14) (with the pair cut if an interaction radius is set)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        return float(_force(x, self.n, 0, *self._args, self.pairs(x), self.cut)[1].sum())
+
+    def force_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """d f / d positions, shape (2 n, 2 n, 3, 3) (dense; small n only)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        return _force_jac(x, self.n, self.code, *self._args, self.pairs(x), self.cut, True)[1]
+
+    def jacobian(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Dense closed-loop Jacobian (12 n, 12 n)."""
+        x = np.asarray(x, dtype=float)
+        if out is None:
+            out = np.empty((12 * self.n, 12 * self.n))
+        pr = self.pairs(x)
+        _dense_jac_into(x, out, self.n, self.code, self.delta, *self._args, pr, self.cut)
+        return out
+
+    def block_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """Per-pair diagonal 12 x 12 blocks (n, 12, 12) of the closed-loop Jacobian."""
+        x = np.asarray(x, dtype=float)
+        return _block_jac(x, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
+
+    def min_gap(self, x: np.ndarray) -> float:
+        """The smallest surface gap (m) of state x (walls, obstacles, other bodies)."""
+        x = np.asarray(x, dtype=float)
+        return float(_min_gap(x, self.n, *self._gap_args(), self.pairs(x)))
+
+    def gaps(self, x: np.ndarray) -> np.ndarray:
+        """Smallest gap of each clearance kind, (6,), order of metrics.CLEARANCE_KINDS."""
+        x = np.asarray(x, dtype=float)
+        return _gaps(x, self.n, *self._gap_args(), self.pairs(x))
+
+    def gaps_where(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`gaps` and where each smallest gap is, (6, 2) (see ``_gaps_arg``)."""
+        x = np.asarray(x, dtype=float)
+        return _gaps_arg(x, self.n, *self._gap_args(), self.pairs(x))
+
+    def _gap_args(self):
+        rp, rv, _, eta, oc, ro = self._args[:6]
+        return rp, rv, eta, oc, ro
+
+    def diagnostics(self, Y: np.ndarray):
+        """(parts (T, 8), rate (T,), dissipation (T,), gaps (T, 6)) for states Y (T, 12 n)."""
+        Y = np.ascontiguousarray(Y, dtype=float)
+        if self._all is not None:
+            return _diagnostics(Y, self.n, self.code, self.delta, *self._args, self._all, self.cut)
+        out = [[], [], [], []]
+        for x in Y:
+            r = _diagnostics(
+                x[None, :], self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut
+            )
+            for lst, v in zip(out, r, strict=True):
+                lst.append(v)
+        return tuple(np.concatenate(v) for v in out)
