@@ -233,6 +233,8 @@ def _relevant(errors: list[dict]) -> list[dict]:
 def format_validation_error(exc: ValidationError) -> InputError:
     """The first problem of a pydantic ``ValidationError`` on a Scenario, as one InputError."""
     errors = _relevant(exc.errors())
+    # A misspelt key shows up twice, as an unknown key and as a missing one: name the typo.
+    errors.sort(key=lambda e: e["type"] != "extra_forbidden")
     err = errors[0]
     cause = (err.get("ctx") or {}).get("error")
     if isinstance(cause, ScenarioError):
@@ -272,8 +274,10 @@ def _check_law(scenario: Scenario) -> None:
 def scenario_from_data(data: object) -> Scenario:
     """Validate parsed file content (a mapping) into a Scenario; every problem is InputError."""
     if not isinstance(data, Mapping):
-        kind = "empty" if data is None else type(data).__name__
-        raise InputError("", f"expected a mapping of keys (name, workspace, pairs ...), got {kind}")
+        kind = "nothing" if data is None else _kind(data)
+        raise InputError(
+            "scenario", f"expected a mapping of keys (name, workspace, pairs ...), got {kind}"
+        )
     try:
         scenario = Scenario.model_validate(dict(data))
     except ValidationError as exc:
@@ -282,6 +286,16 @@ def scenario_from_data(data: object) -> Scenario:
         raise InputError(exc.path, exc.problem) from None
     _check_law(scenario)
     return scenario
+
+
+def _kind(value: object) -> str:
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, (list, tuple)):
+        return "a list"
+    if _is_number(value):
+        return "a number"
+    return f"a {type(value).__name__}"
 
 
 def parse_scenario(text: str, fmt: str = "yaml", source: str = "<text>") -> Scenario:
@@ -294,14 +308,15 @@ def parse_scenario(text: str, fmt: str = "yaml", source: str = "<text>") -> Scen
     except InputError as exc:  # duplicate key
         raise InputError(source, f"{exc.path}: {exc.problem}") from None
     except json.JSONDecodeError as exc:
-        raise InputError(source, f"line {exc.lineno}: JSON syntax error: {exc.msg}") from None
+        where = f"line {exc.lineno}, column {exc.colno}"
+        raise InputError(source, f"{where}: JSON syntax error: {exc.msg}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise InputError(source, f"{where}YAML syntax error: {what}") from None
     if not isinstance(data, Mapping):
-        kind = "an empty file" if data is None else f"a {type(data).__name__}"
+        kind = "an empty file" if data is None else _kind(data)
         raise InputError(
             source, f"expected a mapping of keys (name, workspace, pairs ...), got {kind}"
         )

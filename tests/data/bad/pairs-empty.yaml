@@ -1,0 +1,2 @@
+workspace: [210, 150, 120]
+pairs: []
