@@ -16,6 +16,7 @@ import math
 import os
 import platform
 import re
+import shutil
 import signal
 import sys
 import time
@@ -214,8 +215,11 @@ def build_parser() -> _Parser:
 
 
 def _missing_action(parser: _Parser) -> int:
-    parser.error("choose an action: list, show, validate or random")
-    return EXIT_INPUT  # not reached
+    print(
+        f"error: choose an action: list, show, validate or random (see `{parser.prog} --help`)",
+        file=sys.stderr,
+    )
+    return EXIT_INPUT
 
 
 # -- scenarios --------------------------------------------------------------------------------
@@ -338,6 +342,10 @@ def _progress(t_end: float, enabled: bool) -> Iterator[Callable[[float], None] |
         desc="simulated",
         file=sys.stderr,
         delay=1.0,
+        # tqdm draws nothing on a terminal that reports a 0 x 0 size (some ptys, CI);
+        # shutil falls back to $COLUMNS/$LINES and then to 80 x 24.
+        ncols=min(shutil.get_terminal_size().columns, 120),
+        nrows=shutil.get_terminal_size().lines,
         bar_format=(
             "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]"
         ),
@@ -543,7 +551,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``uavland`` command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed
+        return exc.code if isinstance(exc.code, int) else EXIT_INPUT
     args.argv = argv
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)

@@ -1,0 +1,357 @@
+"""The `uavland` command: run folders, exit statuses, summaries, Ctrl-C, every subcommand."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import uavland
+from uavland import scenarios
+from uavland.cli import build_parser, main
+from uavland.io import load_scenario, read_trajectory_csv, trajectory_columns
+
+_SCRIPT = Path(sys.executable).with_name("uavland")
+UAVLAND = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "uavland.cli"]
+FAST = ["--no-figures", "--no-report"]
+
+COLLIDE = """\
+name: collide
+workspace: [200, 200, 120]
+pairs:
+  - uav: {position: [100, 100, 75], velocity: [0, 0, -50], radius: 1}
+    platform: {position: [30, 30, 10], radius: 4}
+    target: {position: [170, 170, 10]}
+    gains: {alpha: 1.0e-12, delta_uav: 0.1}
+obstacles:
+  - {center: [100, 100, 60], radius: 10}
+simulation: {t_end: 10}
+"""
+
+
+@pytest.fixture(scope="module")
+def single_run(tmp_path_factory):
+    """`uavland run single --t-end 60` once; the folder and what it printed."""
+    out = tmp_path_factory.mktemp("runs") / "single"
+    proc = subprocess.run(
+        [*UAVLAND, "run", "single", "--t-end", "60", "--out", str(out), *FAST],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    return out, proc
+
+
+def test_run_writes_every_file(single_run):
+    out, proc = single_run
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # no progress bar when stderr is not a terminal
+    names = {p.name for p in out.iterdir()}
+    want = {"scenario.yaml", "trajectory.csv", "trajectory.parquet", "summary.json", "result.npz"}
+    assert names == want
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp folder
+
+
+def test_run_prints_a_readable_summary(single_run):
+    out, proc = single_run
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("single: max_time at t = 60 s (law exact, rtol 1e-08, atol 1e-10;")
+    assert any(line.startswith("  pair 0: not landed; landing error") for line in lines)
+    assert any(line.startswith("  min clearance: uav_wall ") for line in lines)
+    assert any(line.startswith("  L(0) = 89597.1 -> L(end) = ") for line in lines)
+    assert lines[-1] == f"  wrote {out}/"
+
+
+def test_scenario_yaml_is_the_resolved_scenario(single_run):
+    out, _ = single_run
+    s = load_scenario(out / "scenario.yaml")
+    assert s == scenarios.single().with_updates(simulation={"t_end": 60.0})
+    summary = json.loads((out / "summary.json").read_text())
+    digest = hashlib.sha256((out / "scenario.yaml").read_bytes()).hexdigest()
+    assert summary["scenario_sha256"] == digest
+
+
+def test_summary_json(single_run):
+    out, _ = single_run
+    summary = json.loads((out / "summary.json").read_text())
+    result = uavland.Result.load(out / "result.npz")
+    assert summary["status"] == "max_time" == result.status.value
+    assert summary["ok"] is True
+    assert (summary["law"], summary["rtol"], summary["atol"]) == ("exact", 1e-8, 1e-10)
+    assert summary["t_end"] == 60.0 == summary["t_final"]
+    assert summary["versions"]["uavland"] == uavland.__version__
+    assert {"numpy", "scipy", "pydantic", "python"} <= summary["versions"].keys()
+    metrics = summary["metrics"]
+    assert metrics["lyapunov_initial"] == result.metrics.lyapunov_initial
+    assert metrics["pairs"][0]["landed"] is False
+    assert summary["samples"] == result.t.size
+
+
+def test_csv_and_parquet_hold_the_numbers_of_the_result(single_run):
+    out, _ = single_run
+    result = uavland.Result.load(out / "result.npz")
+    want = trajectory_columns(result)
+    csv = read_trajectory_csv(out / "trajectory.csv")
+    table = pq.read_table(out / "trajectory.parquet")
+    assert list(csv) == list(want) == table.column_names
+    for name, values in want.items():
+        # %.17g text is an exact float64 round trip; NaN marks kinds with nothing to measure.
+        np.testing.assert_array_equal(csv[name], values, err_msg=name)
+        np.testing.assert_array_equal(table[name].to_numpy(), values, err_msg=name)
+    np.testing.assert_array_equal(csv["t"], result.t)
+    np.testing.assert_array_equal(csv["uav0_z"], result.uav_pos[:, 0, 2])
+    np.testing.assert_array_equal(csv["platform0_vx"], result.platform_vel[:, 0, 0])
+    np.testing.assert_array_equal(csv["lyapunov"], result.lyapunov)
+    assert len(csv["t"]) == result.t.size  # one row per output time
+
+
+def test_run_matches_the_library(single_run):
+    """The CLI adds nothing to the model: the same numbers as simulate() in-process."""
+    out, _ = single_run
+    saved = uavland.Result.load(out / "result.npz")
+    fresh = uavland.simulate(scenarios.single(), t_end=60.0)
+    np.testing.assert_array_equal(saved.t, fresh.t)
+    np.testing.assert_array_equal(saved.y, fresh.y)
+
+
+def test_dt_sets_the_output_times(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", "single", "--t-end", "10", "--dt", "2.5", "--out", str(out), *FAST]) == 0
+    csv = read_trajectory_csv(out / "trajectory.csv")
+    np.testing.assert_array_equal(csv["t"], [0, 2.5, 5, 7.5, 10])
+
+
+def test_overrides_reach_the_run(tmp_path, capsys):
+    out = tmp_path / "r"
+    args = ["run", "paper", "--law", "paper", "--t-end", "5", "--rtol", "1e-6", "--atol", "1e-8"]
+    assert main([*args, "--out", str(out), "--quiet", *FAST]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert len(printed) == 1  # --quiet: one line
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["law"], summary["t_end"], summary["rtol"], summary["atol"]) == (
+        "paper",
+        5.0,
+        1e-6,
+        1e-8,
+    )
+    assert load_scenario(out / "scenario.yaml").simulation.law == "paper"
+
+
+def test_collision_exits_3_and_still_writes_the_summary(tmp_path, capsys):
+    scen = tmp_path / "collide.yaml"
+    scen.write_text(COLLIDE)
+    out = tmp_path / "r"
+    assert main(["run", str(scen), "--out", str(out), *FAST]) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "collision" and summary["ok"] is False
+    assert (summary["contact"]["body"], summary["contact"]["other"]) == ("uav 0", "obstacle 0")
+    assert "uav 0 touched obstacle 0" in summary["message"]
+    assert "collision" in capsys.readouterr().out.splitlines()[0]
+
+
+def test_default_out_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "single", "--t-end", "1", *FAST]) == 0
+    (run,) = (tmp_path / "runs").iterdir()
+    assert run.name.startswith("single-") and (run / "summary.json").exists()
+
+
+def test_existing_out_is_refused(tmp_path, capsys):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["run", "single", "--out", str(out), *FAST]) == 2
+    assert capsys.readouterr().err == f"error: --out: {out} already exists; choose a new folder\n"
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "--law", "exct"], "error: --law: unknown law 'exct' (did you mean 'exact'?); "),
+        (["run", "--t-end", "abc"], "error: argument --t-end: expected a number, got 'abc'"),
+        (["run", "--rtol", "0"], "error: argument --rtol: must be a positive finite number"),
+        (["run", "--atol", "nan"], "error: argument --atol: must be a positive finite number"),
+        (["run", "cross"], "error: SCENARIO: 'cross' is neither a file nor a built-in"),
+        (["run", "--bogus"], "error: unrecognized arguments: --bogus"),
+        (["scenario", "show", "ring8"], "error: SCENARIO: 'ring8' is neither a file"),
+        (["scenario", "random", "--pairs", "0"], "error: argument --pairs: must be at least 1"),
+        (["scenario"], "error: choose an action: list, show, validate or random"),
+        (["frobnicate"], "error: argument COMMAND: invalid choice: 'frobnicate'"),
+        (
+            ["scenario", "random", "--pairs", "500", "--workspace", "210", "150", "120"],
+            "error: --workspace: 210 x 150 holds 6 blocks",
+        ),
+    ],
+)
+def test_bad_arguments_are_one_line_exit_2(argv, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith(message)
+    assert captured.err.count("\n") == 1
+    assert captured.out == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_every_command_has_help_with_an_example():
+    parser = build_parser()
+    commands = [
+        ["run"],
+        ["scenario"],
+        ["scenario", "list"],
+        ["scenario", "show"],
+        ["scenario", "validate"],
+        ["scenario", "random"],
+        ["schema"],
+        ["report"],
+        ["animate"],
+    ]
+    for cmd in commands:
+        sub = parser
+        for word in cmd:
+            action = next(a for a in sub._actions if a.__class__.__name__ == "_SubParsersAction")
+            sub = action.choices[word]
+        text = sub.format_help()
+        assert "example:\n  uavland " in text, cmd
+    assert "examples:" in parser.format_help()
+
+
+def test_help_and_version_through_the_script():
+    proc = subprocess.run([*UAVLAND, "--version"], capture_output=True, text=True, timeout=60)
+    assert (proc.returncode, proc.stdout) == (0, f"uavland {uavland.__version__}\n")
+    proc = subprocess.run([*UAVLAND, "run", "--help"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and "example:" in proc.stdout
+
+
+def test_scenario_list(capsys):
+    assert main(["scenario", "list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == scenarios.names()
+    assert {"paper", "single", "crossing", "ring-8", "cluttered"} <= set(scenarios.names())
+    for line in lines:
+        assert len(line.split(maxsplit=1)) == 2  # every built-in has a docstring line
+
+
+def test_scenario_show_yaml_and_json(capsys):
+    from uavland.io import parse_scenario
+
+    assert main(["scenario", "show", "ring-8"]) == 0
+    assert parse_scenario(capsys.readouterr().out) == scenarios.ring_8()
+    assert main(["scenario", "show", "cluttered", "--json"]) == 0
+    assert parse_scenario(capsys.readouterr().out, "json") == scenarios.cluttered()
+
+
+def test_scenario_random(tmp_path, capsys):
+    from uavland.io import parse_scenario
+
+    argv = ["scenario", "random", "--pairs", "6", "--obstacles", "2", "--seed", "4"]
+    assert main(argv) == 0
+    want = scenarios.random(pairs=6, obstacles=2, seed=4)
+    assert parse_scenario(capsys.readouterr().out) == want
+    out = tmp_path / "r.json"
+    assert main([*argv, "--workspace", "300", "250", "120", "--out", str(out)]) == 0
+    got = load_scenario(out)
+    assert got == scenarios.random(pairs=6, obstacles=2, seed=4, workspace=(300, 250, 120))
+    assert capsys.readouterr().out == f"wrote {out} (6 pairs, 2 obstacles)\n"
+
+
+def test_scenario_validate_mixed(tmp_path, capsys):
+    good = tmp_path / "good.yaml"
+    scenarios.single().to_file(good)
+    bad = Path(__file__).parent / "data" / "bad" / "uavs-overlap.yaml"
+    assert main(["scenario", "validate", str(good), str(bad)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == f"{good}: ok (single: 1 pairs, 0 obstacles)\n"
+    assert captured.err.startswith(f"error: {bad}: pairs[1].uav.position: overlaps pairs[0].uav")
+
+
+@pytest.mark.parametrize("command", ["report", "animate"])
+def test_report_and_animate_need_a_run_folder(command, tmp_path, capsys):
+    assert main([command, str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"error: {tmp_path}: not a run folder (no result.npz); make one with `uavland run`\n"
+    )
+    assert main([command, str(tmp_path / "missing")]) == 2
+    assert capsys.readouterr().err == f"error: {tmp_path / 'missing'}: no such run folder\n"
+
+
+def test_interrupt_inside_the_run_leaves_nothing(tmp_path, monkeypatch, capsys):
+    """KeyboardInterrupt in the middle of the integration (deterministic, in-process)."""
+    real = uavland.simulate
+
+    def interrupted(scenario, **kw):
+        def progress(t):
+            if t > 1.0:
+                raise KeyboardInterrupt
+
+        return real(scenario, **{**kw, "progress": progress})
+
+    monkeypatch.setattr(uavland, "simulate", interrupted)
+    out = tmp_path / "r"
+    assert main(["run", "single", "--out", str(out), *FAST]) == 130
+    assert capsys.readouterr().err == "interrupted; nothing written\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigint_leaves_no_folder(tmp_path):
+    """A real Ctrl-C (SIGINT) to a real process while it integrates."""
+    out = tmp_path / "r"
+    proc = subprocess.Popen(
+        # Tight tolerances make this run last seconds, long enough to be interrupted.
+        [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--out", str(out), *FAST],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not any(tmp_path.iterdir()) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    time.sleep(0.3)  # well inside the integration
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert stderr.endswith("interrupted; nothing written\n")
+    assert stdout == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal (pty)")
+def test_progress_bar_on_a_terminal(tmp_path):
+    """With stderr on a terminal and a run over ~1 s, tqdm draws simulated time vs t_end."""
+    import pty
+
+    out = tmp_path / "r"
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(
+        [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--out", str(out), *FAST],
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        env=dict(os.environ, COLUMNS="100"),
+    )
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    proc.wait(timeout=300)
+    os.close(master)
+    text = b"".join(chunks).decode(errors="replace")
+    assert proc.returncode == 0
+    assert "/2200 s" in text and "simulated:" in text
