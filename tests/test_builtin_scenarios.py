@@ -112,3 +112,92 @@ def test_vectorised_validation_finds_first_overlap():
     assert isinstance(cause, ScenarioError)
     assert cause.path == "pairs[25].uav.position"
     assert "overlaps pairs[3].uav" in cause.problem
+
+
+# -- built-in scenarios ------------------------------------------------------------------------
+# Measured with the exact law at the default tolerances (`uavland run NAME`), as each docstring
+# says: every built-in ends LANDED with each platform inside its target; landing times (s).
+DOCUMENTED_LANDING = {
+    "paper": (1227.1, 1508.0),
+    "single": (1186.1,),
+    "crossing": (1239.7, 1239.7, 1239.8, 1239.8),
+    "ring-8": (1429.3, 1531.7, 1545.7, 1629.7, 1464.4, 1503.5, 1512.7, 1570.5),
+    "cluttered": (1151.1, 1090.7, 986.5),
+}
+
+
+def test_paper_is_exactly_table_one():
+    s = scenarios.paper()
+    assert s.workspace == (210, 150, 120)
+    assert [p.uav.position for p in s.pairs] == [(30, 20, 100), (10, 100, 100)]
+    assert [p.platform.position for p in s.pairs] == [(30, 20, 10), (20, 100, 10)]
+    assert [p.target.position for p in s.pairs] == [(200, 130, 10), (200, 40, 10)]
+    assert [(p.uav.radius, p.platform.radius, p.target.radius) for p in s.pairs] == [(1, 4, 3)] * 2
+    assert all(p.uav.velocity == p.platform.velocity == (0, 0, 0) for p in s.pairs)
+    assert [(o.center, o.radius) for o in s.obstacles] == [((150, 100, 21), 20), ((80, 80, 21), 20)]
+    g = s.gains
+    assert (g.beta, g.gamma, g.alpha, g.varsigma, g.zeta, g.psi) == (10, 10, 100, 100, 5, 5)
+    assert (g.delta_uav, g.delta_platform) == ((20, 20, 20), (1e3, 1e3, 1e6))
+    assert s.simulation.t_end == 2200
+
+
+def test_builtins_are_listed_with_docstrings():
+    assert set(DOCUMENTED_LANDING) == set(scenarios.names())
+    for name in scenarios.names():
+        doc = scenarios.BUILTIN[name].__doc__
+        assert doc and len(doc.split()) > 15, name
+        assert scenarios.get(name).name == name
+    expect = {"single": (1, 0), "crossing": (4, 0), "ring-8": (8, 0), "cluttered": (3, 10)}
+    for name, (n, q) in expect.items():
+        s = scenarios.get(name)
+        assert (s.n, s.q) == (n, q), name
+
+
+def test_crossing_paths_cross():
+    """Every pair's straight start-to-target segment crosses another pair's (in x-y)."""
+    s = scenarios.crossing()
+    seg = [(np.array(p.platform.position[:2]), np.array(p.target.position[:2])) for p in s.pairs]
+
+    def cross(a, b):
+        (p, r), (q, t) = (a[0], a[1] - a[0]), (b[0], b[1] - b[0])
+        den = r[0] * t[1] - r[1] * t[0]
+        if den == 0:
+            return False
+        u = ((q - p)[0] * t[1] - (q - p)[1] * t[0]) / den
+        v = ((q - p)[0] * r[1] - (q - p)[1] * r[0]) / den
+        return 0 < u < 1 and 0 < v < 1
+
+    for i in range(4):
+        assert any(cross(seg[i], seg[j]) for j in range(4) if j != i), i
+
+
+def test_ring_targets_are_opposite():
+    s = scenarios.ring_8()
+    start = np.array([p.platform.position for p in s.pairs])
+    target = np.array([p.target.position for p in s.pairs])
+    centre = np.array([110, 110, 10])
+    np.testing.assert_allclose(start + target, 2 * centre[None].repeat(8, 0), atol=1e-2)
+
+
+@pytest.mark.parametrize("name", scenarios.names())
+def test_builtin_runs_clean_for_300_s(name):
+    """Short horizon in the default suite: no contact, L never rises beyond tolerance."""
+    r = uavland.simulate(scenarios.get(name), t_end=300.0)
+    assert r.status is uavland.Status.MAX_TIME, r.message
+    assert r.contact is None
+    assert np.all(np.isfinite(r.y))
+    rise = r.metrics.lyapunov_max_rise
+    assert rise <= r.rtol * r.lyapunov[0], rise  # local error control: O(rtol |L|)
+    assert r.lyapunov[-1] < r.lyapunov[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", scenarios.names())
+def test_builtin_full_horizon_lands(name):
+    r = uavland.simulate(scenarios.get(name))
+    assert r.status is uavland.Status.LANDED, r.message
+    m = r.metrics
+    assert all(p.inside_target for p in m.pairs)
+    got = [p.landing_time for p in m.pairs]
+    # Landing times are sample times of a tolerance-controlled run: 1 % covers solver changes.
+    np.testing.assert_allclose(got, DOCUMENTED_LANDING[name], rtol=1e-2)
