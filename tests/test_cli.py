@@ -355,3 +355,77 @@ def test_progress_bar_on_a_terminal(tmp_path):
     text = b"".join(chunks).decode(errors="replace")
     assert proc.returncode == 0
     assert "/2200 s" in text and "simulated:" in text
+
+
+def test_plotting_failure_is_a_warning_not_a_lost_run(tmp_path, monkeypatch, capsys):
+    plotting = pytest.importorskip("uavland.plotting", reason="needs uavland.plotting")
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no canvas")
+
+    monkeypatch.setattr(plotting, "write_figures", broken)
+    monkeypatch.setattr(plotting, "write_report", broken)
+    out = tmp_path / "r"
+    assert main(["run", "single", "--t-end", "5", "--out", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        "warning: figures not written: RuntimeError: no canvas",
+        "warning: report not written: RuntimeError: no canvas",
+    ]
+    assert (out / "summary.json").exists()
+
+
+def test_run_calls_the_plotting_hooks_in_the_temp_folder(tmp_path, monkeypatch, capsys):
+    plotting = pytest.importorskip("uavland.plotting", reason="needs uavland.plotting")
+    calls = []
+
+    def figures(result, out_dir, formats=("png",)):
+        calls.append(("figures", out_dir.name, formats, result.t[-1]))
+        return []
+
+    def report(run_dir):
+        # The report sees the finished data files, in the folder that is not yet renamed.
+        have = {p.name for p in run_dir.iterdir()}
+        calls.append(("report", run_dir.name, {"result.npz", "summary.json"} <= have))
+        return run_dir / "report.html"
+
+    monkeypatch.setattr(plotting, "write_figures", figures)
+    monkeypatch.setattr(plotting, "write_report", report)
+    out = tmp_path / "r"
+    assert main(["run", "single", "--t-end", "5", "--out", str(out), "--svg"]) == 0
+    (fig_call, rep_call) = calls
+    assert fig_call[0] == "figures" and fig_call[1] != "r" and fig_call[2] == ("png", "svg")
+    assert rep_call == ("report", fig_call[1], True)
+
+
+def test_animate_passes_its_options(tmp_path, monkeypatch, capsys):
+    plotting = pytest.importorskip("uavland.plotting", reason="needs uavland.plotting")
+    run = tmp_path / "r"
+    assert main(["run", "single", "--t-end", "5", "--out", str(run), *FAST]) == 0
+    seen = {}
+
+    def animate(run_dir, **kw):
+        seen.update(kw, run_dir=run_dir)
+        return run_dir / "animation.gif"
+
+    monkeypatch.setattr(plotting, "animate_run", animate)
+    argv = ["animate", str(run), "--fps", "12", "--duration", "3", "--format", "gif"]
+    assert main(argv) == 0
+    assert seen == {"run_dir": run, "fps": 12, "duration": 3.0, "fmt": "gif", "progress": False}
+    assert capsys.readouterr().out.endswith(f"wrote {run / 'animation.gif'}\n")
+
+
+@pytest.mark.slow
+def test_full_run_with_figures_and_report(tmp_path):
+    pytest.importorskip("uavland.plotting", reason="needs uavland.plotting")
+    out = tmp_path / "paper"
+    proc = subprocess.run(
+        [*UAVLAND, "run", "--out", str(out)], capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    names = {p.name for p in out.iterdir()}
+    assert {"report.html", "summary.json", "result.npz"} <= names
+    assert any(n.endswith(".png") for n in names)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "landed"

@@ -114,7 +114,11 @@ def random(
 
     Guaranteed: every body and target strictly inside the workspace; no two UAVs, two platforms
     or two targets closer than the sum of their radii + 2 m; no body or target inside an
-    obstacle. Raises ValueError when the given workspace cannot hold the request.
+    obstacle. Targets are reachable in the geometric sense: every obstacle keeps 6 m from the
+    edges of its block, so 12 m wide free lanes along all block edges connect every start to
+    every target (LbCS itself may still stop in a local minimum of L). Measured: seeds 0-2
+    with (n, q) = (5, 2), (20, 5), (50, 10) all end LANDED with every platform inside its
+    target. Raises ValueError when the given workspace cannot hold the request.
     """
     n, q = int(pairs), int(obstacles)
     if n < 1:
