@@ -14,6 +14,7 @@ from pathlib import Path
 
 import matplotlib as mpl
 import numpy as np
+from matplotlib import patheffects
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -47,6 +48,17 @@ _STYLE = {
     "ytick.labelsize": 8,
     "axes.grid": True,
     "grid.alpha": 0.3,
+}
+
+# Figure 1 is 10 inches wide and is printed at about 7: larger type keeps it readable.
+_STYLE_WIDE = {
+    **_STYLE,
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 10,
+    "xtick.labelsize": 10,
+    "ytick.labelsize": 10,
 }
 
 # File stem -> ResultPlotter method (and its keyword arguments) used by write_figures.
@@ -131,7 +143,7 @@ class ResultPlotter:
         """
         r = self.result
         times = _clip_times(r, times)
-        with mpl.rc_context(_STYLE):
+        with mpl.rc_context(_STYLE_WIDE):
             fig = _new_figure(10.0, 7.6)
             grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.0), height_ratios=(1.0, 0.86))
             ax3 = fig.add_subplot(grid[0, 0], projection="3d")
@@ -145,7 +157,7 @@ class ResultPlotter:
             ax_xy.set_title("(b) bird's-eye view (x-y)")
             ax_xz.set_title("(c) front view (x-z)")
             self._legend_panel(ax_leg, times)
-            fig.suptitle(f"Trajectories: {r.scenario.name}, {r.status.value}", fontsize=11)
+            fig.suptitle(f"Trajectories: {r.scenario.name}, {r.status.value}", fontsize=13)
         return fig
 
     def _legend_panel(self, ax, times: list[float]) -> None:
@@ -193,7 +205,7 @@ class ResultPlotter:
             transform=ax.transAxes,
             ha="center",
             va="top",
-            fontsize=8.5,
+            fontsize=10,
             linespacing=1.4,
         )
 
@@ -268,9 +280,10 @@ class ResultPlotter:
                     (uav[k, i, a], uav[k, i, b]),
                     xytext=(4, 4),
                     textcoords="offset points",
-                    fontsize=7,
+                    fontsize=8.5,
                     color="#333333",
                     zorder=6,
+                    path_effects=[patheffects.withStroke(linewidth=2.5, foreground="white")],
                 )
         ax.set_xlim(0, eta[a])
         ax.set_ylim(0, eta[b])
@@ -345,6 +358,8 @@ class ResultPlotter:
         ax.set_ylim(0, eta[1])
         ax.set_zlim(0, eta[2])
         ax.set_box_aspect(tuple(eta), zoom=0.92)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(mpl.ticker.MaxNLocator(4))
         ax.set_xlabel("x (m)", labelpad=2)
         ax.set_ylabel("y (m)", labelpad=2)
         ax.set_zlabel("z (m)", labelpad=0)
@@ -371,8 +386,10 @@ class ResultPlotter:
             )
             ax_d.plot(r.t, r.lyapunov_rate, color="#0072B2", lw=1.3, label="dL/dt")
             ax_d.axhline(0.0, color="k", lw=0.7)
-            ax_d.set_ylabel("dL/dt (1/s)")
-            ax_d.set_title(f"(b) its time derivative (max = {np.max(r.lyapunov_rate):.3g})")
+            ax_d.set_ylabel("dL/dt (per s)")
+            ax_d.set_title(
+                f"(b) its time derivative dL/dt (largest value {np.max(r.lyapunov_rate):.3g})"
+            )
             _symlog_rate_axis(ax_d, r.lyapunov_rate)
             _time_axis(ax_d, r, log_time)
             ax_l.set_xlabel("")

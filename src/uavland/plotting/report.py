@@ -218,7 +218,7 @@ def scene_figure(result, *, n_frames: int = 121):
     step_args = {"mode": "immediate", "frame": {"duration": 0, "redraw": True}}
     slider = {
         "active": 0,
-        "currentvalue": {"prefix": "t = ", "suffix": " s"},
+        "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 16}},
         "pad": {"t": 10, "b": 10},
         "len": 0.88,
         "x": 0.1,
@@ -264,7 +264,7 @@ def scene_figure(result, *, n_frames: int = 121):
     fig.update_layout(
         template="plotly_white",
         title={"text": _title(r, float(times[0]))},
-        height=720,
+        height=760,
         margin={"l": 0, "r": 0, "t": 50, "b": 0},
         legend={"x": 0.0, "y": 0.95, "bgcolor": "rgba(255,255,255,0.7)"},
         scene={
@@ -274,7 +274,10 @@ def scene_figure(result, *, n_frames: int = 121):
             "aspectmode": "manual",
             "aspectratio": {"x": eta[0] / big, "y": eta[1] / big, "z": eta[2] / big},
             # Close to matplotlib's default view (azimuth -60 deg, elevation 30 deg).
-            "camera": {"eye": {"x": 0.75, "y": -1.3, "z": 0.75}},
+            "camera": {
+                "eye": {"x": 0.8, "y": -1.35, "z": 0.72},
+                "center": {"x": 0, "y": 0, "z": -0.1},
+            },
         },
         sliders=[slider],
         updatemenus=[play],
