@@ -243,7 +243,7 @@ def _integrate_scipy(
                 return kern.jacobian(x)
 
         def gap(x):
-            return kern.min_gap(x)
+            return kern.event_gap(x)
 
     else:
         if solver == "bdf-sparse":

@@ -70,11 +70,14 @@ def integrate_cvode(
 
     x0 = np.ascontiguousarray(x0, dtype=float)
 
+    calls = [0]  # every RHS evaluation, the Krylov difference quotients included
+
     def rhs(_t, y, yp):
+        calls[0] += 1
         model.rhs(y, yp)
 
     def events(_t, y, g):
-        g[0] = model.min_gap(y)
+        g[0] = model.event_gap(y)
 
     events.terminal = [True]
     events.direction = [-1]
@@ -168,6 +171,7 @@ def integrate_cvode(
     if success and contact is None:
         message = "reached t_end"
     t, ys = rec.arrays()
+    nfev = calls[0]  # CVODE's own nfev leaves out the RHS calls of the Jv quotients
     if linear == "krylov":
         njev = store.get("nje", 0)
     dense = None

@@ -59,6 +59,9 @@ BREAKDOWN_KEYS = (
 )
 
 # error_model="numpy": 1 / 0 gives inf (as numpy) instead of raising, e.g. at a contact.
+# The collision root function is min(gap, EVENT_GAP_CAP) (metres): see Kernels.event_gap.
+EVENT_GAP_CAP = 1.0
+
 _jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
 
@@ -174,6 +177,125 @@ def neighbour_pairs(pos: np.ndarray, radius: float | None) -> np.ndarray:
 
 
 # -- force (the law's f) -------------------------------------------------------------------------
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+def _pair_forces_all(x, n, law, body, radius, gain, gainT, G, A, f, parts):
+    """As :func:`_pair_forces` for every pair i < j without a cut, in a loop the compiler can
+    vectorise: positions and gains are read contiguously (gainT[i, j] = gain[j, i])."""
+    off = 6 * body
+    row = n * body
+    mult = 1.0 if law == 0 else 2.0
+    px = np.empty(n)
+    py = np.empty(n)
+    pz = np.empty(n)
+    for i in range(n):
+        px[i] = x[12 * i + off]
+        py[i] = x[12 * i + off + 1]
+        pz[i] = x[12 * i + off + 2]
+    fx = np.zeros(n)
+    fy = np.zeros(n)
+    fz = np.zeros(n)
+    total = 0.0
+    for i in range(n):
+        xi, yi, zi, ri, Gi = px[i], py[i], pz[i], radius[i], G[i]
+        ai = 0.0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        for j in range(i + 1, n):
+            d0 = xi - px[j]
+            d1 = yi - py[j]
+            d2 = zi - pz[j]
+            reach = ri + radius[j]
+            M = 0.5 * (d0 * d0 + d1 * d1 + d2 * d2 - reach * reach)
+            phi = 1.0 / M
+            dphi = -phi * phi
+            cij = gain[i, j]
+            cji = gainT[i, j]
+            ai += cij * phi
+            A[j] += cji * phi
+            total += (cij * Gi + cji * G[j]) * phi
+            bij = cij * Gi * dphi
+            bji = cji * G[j] * dphi
+            if law == 0:
+                wi = bij + bji
+                wj = wi
+            else:
+                wi = mult * bij
+                wj = mult * bji
+            sx += wi * d0
+            sy += wi * d1
+            sz += wi * d2
+            fx[j] -= wj * d0
+            fy[j] -= wj * d1
+            fz[j] -= wj * d2
+        A[i] += ai
+        fx[i] += sx
+        fy[i] += sy
+        fz[i] += sz
+    for i in range(n):
+        f[row + i, 0] += fx[i]
+        f[row + i, 1] += fy[i]
+        f[row + i, 2] += fz[i]
+    parts[4 + 3 * body] += total
+
+
+@_jit
+def _pair_forces(x, n, law, body, radius, pl, cut, G, A, f, parts):
+    """Pair terms of one kind (body 0: UAVs with zeta, 1: platforms with psi), in place.
+
+    pl = (pairs (K, 2) i < j, UAV gains (K, 2) = (zeta_ij, zeta_ji), platform gains (K, 2)).
+
+    Adds to A (the owner's avoidance sum, weight of its G gradient), to the forces f
+    (2 n, 3) and to parts[4 + 3 body] (the family's share of L).
+    """
+    off = 6 * body
+    row = n * body
+    mult = 1.0 if law == 0 else 2.0
+    no_cut = cut[1] <= 0.0
+    total = 0.0
+    pairs = pl[0]
+    gain = pl[1] if body == 0 else pl[2]
+    K = pairs.shape[0]
+    for k in range(K):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        bi = 12 * i + off
+        bj = 12 * j + off
+        d0 = x[bi] - x[bj]
+        d1 = x[bi + 1] - x[bj + 1]
+        d2 = x[bi + 2] - x[bj + 2]
+        reach = radius[i] + radius[j]
+        reach2 = reach * reach
+        M = 0.5 * (d0 * d0 + d1 * d1 + d2 * d2 - reach2)
+        if no_cut:
+            phi = 1.0 / M
+            dphi = -phi * phi
+        else:
+            phi, dphi, _ = _pair_phi(M, reach2, cut[0], cut[1])
+            if phi == 0.0 and dphi == 0.0:
+                continue
+        cij = gain[k, 0]
+        cji = gain[k, 1]
+        A[i] += cij * phi
+        A[j] += cji * phi
+        total += (cij * G[i] + cji * G[j]) * phi
+        bij = cij * G[i] * dphi  # the H-gradient weight of term ij (times m for the paper law)
+        bji = cji * G[j] * dphi
+        if law == 0:
+            wi = bij + bji
+            wj = wi
+        else:
+            wi = mult * bij
+            wj = mult * bji
+        f[row + i, 0] += wi * d0
+        f[row + i, 1] += wi * d1
+        f[row + i, 2] += wi * d2
+        f[row + j, 0] -= wj * d0
+        f[row + j, 1] -= wj * d1
+        f[row + j, 2] -= wj * d2
+    parts[4 + 3 * body] += total
+
+
 @_jit
 def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut):
     """f (2 n, 3) of the law (0 exact, 1 paper) at state x (12 n,); also L's parts (8,).
@@ -249,53 +371,12 @@ def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, ps
             else:
                 Av[i] += A
     # pairs (eq. 12, 13): term ij is zeta_ij Gp_i phi(Mp_ij), owned by i
-    mult = 1.0 if law == 0 else 2.0
-    delta = np.empty(3)
-    for k in range(pairs.shape[0]):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        for body in range(2):
-            off = 0 if body == 0 else 6
-            if body == 0:
-                reach = rp[i] + rp[j]
-                cij = zeta[i, j]
-                cji = zeta[j, i]
-                Gi = Gp[i]
-                Gj = Gp[j]
-            else:
-                reach = rv[i] + rv[j]
-                cij = psi[i, j]
-                cji = psi[j, i]
-                Gi = Gv[i]
-                Gj = Gv[j]
-            h2 = 0.0
-            for a in range(3):
-                delta[a] = x[12 * i + off + a] - x[12 * j + off + a]
-                h2 += delta[a] * delta[a]
-            reach2 = reach * reach
-            M = 0.5 * (h2 - reach2)
-            phi, dphi, _ = _pair_phi(M, reach2, cut[0], cut[1])
-            if phi == 0.0 and dphi == 0.0:
-                continue
-            ri = i if body == 0 else n + i
-            rj = j if body == 0 else n + j
-            if body == 0:
-                Ap[i] += cij * phi
-                Ap[j] += cji * phi
-            else:
-                Av[i] += cij * phi
-                Av[j] += cji * phi
-            parts[4 + 3 * body] += (cij * Gi + cji * Gj) * phi
-            bij = cij * Gi * dphi  # = m c G phi' / m, the H-gradient weight of term ij
-            bji = cji * Gj * dphi
-            if law == 0:
-                for a in range(3):
-                    f[ri, a] += (bij + bji) * delta[a]
-                    f[rj, a] -= (bij + bji) * delta[a]
-            else:
-                for a in range(3):
-                    f[ri, a] += mult * bij * delta[a]
-                    f[rj, a] -= mult * bji * delta[a]
+    if cut[1] <= 0.0:  # no cut: every pair interacts (the paper); pairs[3:5] = gain^T
+        _pair_forces_all(x, n, law, 0, rp, zeta, pairs[3], Gp, Ap, f, parts)
+        _pair_forces_all(x, n, law, 1, rv, psi, pairs[4], Gv, Av, f, parts)
+    else:
+        _pair_forces(x, n, law, 0, rp, pairs, cut, Gp, Ap, f, parts)
+        _pair_forces(x, n, law, 1, rv, pairs, cut, Gv, Av, f, parts)
     for i in range(n):
         b = 12 * i
         for a in range(3):
@@ -467,10 +548,14 @@ def _force_jac(
                 )  # fmt: skip
     # pair terms: slots [owner's G bodies..., other body]
     m = 1.0 if law == 0 else 2.0
-    for k in range(pairs.shape[0]):
+    if not dense:
+        _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag)
+        return diag, full
+    idx, gu, gv = pairs[0], pairs[1], pairs[2]
+    for k in range(idx.shape[0]):
         for flip in range(2):
-            i = pairs[k, flip]
-            j = pairs[k, 1 - flip]
+            i = idx[k, flip]
+            j = idx[k, 1 - flip]
             for body in range(2):
                 off = 0 if body == 0 else 6
                 dG[:] = 0.0
@@ -486,7 +571,7 @@ def _force_jac(
                 h2 = delta0 * delta0 + delta1 * delta1 + delta2 * delta2
                 if body == 0:
                     reach = rp[i] + rp[j]
-                    c = zeta[i, j]
+                    c = gu[k, flip]
                     G = Gp[i]
                     ns = 3
                     slot_body[0] = i
@@ -504,7 +589,7 @@ def _force_jac(
                     hslot_j = 2
                 else:
                     reach = rv[i] + rv[j]
-                    c = psi[i, j]
+                    c = gv[k, flip]
                     G = Gv[i]
                     ns = 2
                     slot_body[0] = n + i
@@ -537,6 +622,77 @@ def _force_jac(
                     c, G, phi, dphi, ddphi, m, n,
                 )  # fmt: skip
     return diag, full
+
+
+@_jit
+def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag):
+    """The pair terms' share of the per-pair diagonal blocks diag (n, 2, 2, 3, 3), in place.
+
+    The slot formula of the module docstring written out for the blocks that stay inside one
+    pair: for the term (owner i, other j), UAV slots P_i, V_i, P_j, Delta = p_i - p_j:
+    (P_i, P_i) += c phi I + c phi' e Delta' + m (c phi' Delta e' + c G phi'' Delta Delta'
+    + c G phi' I); (P_i, V_i) += -c phi I - m c phi' Delta e'; (V_i, P_i) += -c phi I
+    + c phi' g Delta' (g = -e, printed -(p - v)); (V_i, V_i) += c phi I; exact law only:
+    (P_j, P_j) += c G phi'' Delta Delta' + c G phi' I. Platforms: the same with d_i, no V slot.
+    """
+    idx, gu, gv = pairs[0], pairs[1], pairs[2]
+    m = 1.0 if law == 0 else 2.0
+    paper = law == 1
+    dl = np.empty(3)
+    for k in range(idx.shape[0]):
+        for body in range(2):
+            off = 6 * body
+            i0 = idx[k, 0]
+            j0 = idx[k, 1]
+            h2 = 0.0
+            for a in range(3):
+                dl[a] = x[12 * i0 + off + a] - x[12 * j0 + off + a]
+                h2 += dl[a] * dl[a]
+            rad = rp if body == 0 else rv
+            reach2 = (rad[i0] + rad[j0]) ** 2
+            M = 0.5 * (h2 - reach2)
+            phi, dphi, ddphi = _pair_phi(M, reach2, cut[0], cut[1])
+            if phi == 0.0 and dphi == 0.0 and ddphi == 0.0:
+                continue
+            for flip in range(2):
+                i = idx[k, flip]
+                j = idx[k, 1 - flip]
+                sg = 1.0 if flip == 0 else -1.0  # Delta of this term = sg * dl
+                if body == 0:
+                    c = gu[k, flip]
+                    G = Gp[i]
+                else:
+                    c = gv[k, flip]
+                    G = Gv[i]
+                cp = c * phi
+                c1 = c * dphi
+                cg1 = c * G * dphi
+                cg2 = c * G * ddphi
+                for a in range(3):
+                    da = sg * dl[a]
+                    for b in range(3):
+                        db = sg * dl[b]
+                        own = dl[a] * dl[b] * cg2  # Delta Delta' (sign-free)
+                        if body == 0:
+                            blk = c1 * e[i, a] * db + m * (c1 * da * e[i, b] + own)
+                            gpa = -ep[i, a] if paper else -e[i, a]
+                            diag[i, 0, 0, a, b] += blk
+                            diag[i, 0, 1, a, b] -= m * c1 * da * e[i, b]
+                            diag[i, 1, 0, a, b] += c1 * gpa * db
+                        else:
+                            blk = c1 * d[i, a] * db + m * (c1 * da * d[i, b] + own)
+                            diag[i, 1, 1, a, b] += blk
+                        if not paper:
+                            diag[j, body, body, a, b] += own
+                    if body == 0:
+                        diag[i, 0, 0, a, a] += cp + m * cg1
+                        diag[i, 0, 1, a, a] -= cp
+                        diag[i, 1, 0, a, a] -= cp
+                        diag[i, 1, 1, a, a] += cp
+                    else:
+                        diag[i, 1, 1, a, a] += cp + m * cg1
+                    if not paper:
+                        diag[j, body, body, a, a] += cg1
 
 
 @_jit
@@ -687,7 +843,7 @@ def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze,
                 s -= delta[bi, a] * v * v
         rate[k] = r
         diss[k] = s
-        gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr)
+        gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr[0])
     return parts, rate, diss, gaps
 
 
@@ -728,10 +884,11 @@ class Kernels:
             c(p.zeta, dtype=float),
             c(p.psi, dtype=float),
         )
+        self._max_reach = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
         R = self.interaction_radius
         if R is None:
             self.cut = np.array([-1.0, -1.0])
-            self._all = _all_pairs(self.n)
+            self._all = self._with_gains(_all_pairs(self.n))
         else:
             R = float(R)
             if not (np.isfinite(R) and R > 0):
@@ -745,18 +902,31 @@ class Kernels:
             self.cut = np.array([(self.cut_start * R) ** 2, R**2])
             self._all = None
 
+    def _with_gains(self, idx: np.ndarray):
+        """(idx (K, 2), UAV gains (K, 2), platform gains (K, 2)): contiguous per-pair gains."""
+        i, j = idx[:, 0], idx[:, 1]
+        zeta, psi = self.params.zeta, self.params.psi
+        gu = np.ascontiguousarray(np.stack([zeta[i, j], zeta[j, i]], axis=1), dtype=float)
+        gv = np.ascontiguousarray(np.stack([psi[i, j], psi[j, i]], axis=1), dtype=float)
+        if self.interaction_radius is None:
+            zt = np.ascontiguousarray(zeta.T, dtype=float)
+            pt = np.ascontiguousarray(psi.T, dtype=float)
+        else:
+            zt = pt = np.zeros((1, 1))
+        return idx, gu.reshape(-1, 2), gv.reshape(-1, 2), zt, pt
+
     # the pairs that interact at state x: all of them, or the neighbours within R
-    def pairs(self, x: np.ndarray) -> np.ndarray:
-        """Unordered pairs (K, 2) of pair indices whose UAVs or platforms may interact at x."""
+    def pairs(self, x: np.ndarray):
+        """(pairs (K, 2) i < j, their UAV and platform gains (K, 2) each) that may interact."""
         if self._all is not None:
             return self._all
         blocks = np.asarray(x, dtype=float).reshape(self.n, 4, 3)
         uav = neighbour_pairs(blocks[:, 0], self.interaction_radius)
         plat = neighbour_pairs(blocks[:, 2], self.interaction_radius)
         both = np.concatenate([uav, plat])
-        if both.shape[0] == 0:
-            return both
-        return np.unique(both, axis=0)
+        if both.shape[0]:
+            both = np.unique(both, axis=0)
+        return self._with_gains(both.reshape(-1, 2))
 
     def force(self, x: np.ndarray) -> np.ndarray:
         """The law's f, shape (2 n, 3)."""
@@ -804,17 +974,32 @@ class Kernels:
     def min_gap(self, x: np.ndarray) -> float:
         """The smallest surface gap (m) of state x (walls, obstacles, other bodies)."""
         x = np.asarray(x, dtype=float)
-        return float(_min_gap(x, self.n, *self._gap_args(), self.pairs(x)))
+        return float(_min_gap(x, self.n, *self._gap_args(), self.pairs(x)[0]))
+
+    def event_gap(self, x: np.ndarray) -> float:
+        """min(smallest surface gap, EVENT_GAP_CAP): the solvers' collision root function.
+
+        Equal to :meth:`min_gap` wherever that is below the cap, so it has the same zero
+        crossings, but it needs only the pairs of bodies closer than contact + cap, which a
+        cell list finds in O(n); capping keeps it continuous as pairs enter and leave.
+        """
+        x = np.asarray(x, dtype=float)
+        blocks = x.reshape(self.n, 4, 3)
+        reach = self._max_reach + EVENT_GAP_CAP
+        idx = np.concatenate(
+            [neighbour_pairs(blocks[:, 0], reach), neighbour_pairs(blocks[:, 2], reach)]
+        )
+        return min(float(_min_gap(x, self.n, *self._gap_args(), idx)), EVENT_GAP_CAP)
 
     def gaps(self, x: np.ndarray) -> np.ndarray:
         """Smallest gap of each clearance kind, (6,), order of metrics.CLEARANCE_KINDS."""
         x = np.asarray(x, dtype=float)
-        return _gaps(x, self.n, *self._gap_args(), self.pairs(x))
+        return _gaps(x, self.n, *self._gap_args(), self.pairs(x)[0])
 
     def gaps_where(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gaps` and where each smallest gap is, (6, 2) (see ``_gaps_arg``)."""
         x = np.asarray(x, dtype=float)
-        return _gaps_arg(x, self.n, *self._gap_args(), self.pairs(x))
+        return _gaps_arg(x, self.n, *self._gap_args(), self.pairs(x)[0])
 
     def _gap_args(self):
         rp, rv, _, eta, oc, ro = self._args[:6]
