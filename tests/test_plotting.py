@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -266,3 +268,18 @@ def test_table1_figures_write(table1_exact, tmp_path):
     fig = table1_exact.plot.paper_figure1()
     assert {t.get_text() for t in fig.axes[1].texts} == {"0", "40", "410", "2200"}
     assert len(paths) == len(FIGURE_NAMES)
+
+
+def test_figure1_many_pairs_stays_legible():
+    r = uavland.simulate(uavland.scenarios.random(pairs=9, obstacles=1, seed=3), t_end=2.0)
+    fig = r.plot.paper_figure1(times=(0.0, 2.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # e.g. "constrained_layout not applied"
+        fig.canvas.draw()
+    ax_xy, ax_leg = fig.axes[1], fig.axes[3]
+    legend = [t.get_text() for t in ax_leg.get_legend().get_texts()]
+    assert "pair 8" in legend and "UAV path" in legend and "UAV 9 path" not in legend
+    assert len(ax_xy.texts) <= 2  # snapshot times beside UAV 1 only
+    for ax in fig.axes[1:3]:
+        bbox = ax.get_position()
+        assert bbox.width > 0.25 and bbox.height > 0.25  # the views were not squeezed

@@ -23,6 +23,7 @@ from matplotlib.patches import Circle, Patch
 from uavland.plotting._common import (
     CLEARANCE_LABELS,
     OBSTACLE_COLOUR,
+    PAIR_COLOURS,
     TARGET_COLOUR,
     WALL_COLOUR,
     atomic_write,
@@ -36,6 +37,7 @@ from uavland.plotting._common import (
 __all__ = ["ResultPlotter", "write_figures", "FIGURE_NAMES", "figure_png"]
 
 PAPER_TIMES = (0.0, 40.0, 410.0, 2200.0)
+_FEW_PAIRS = 4  # up to this many pairs, Figure 1 names every pair in its legend and labels
 
 # Style shared by every figure: sizes chosen so a 7-inch-wide figure stays readable when a
 # journal prints it at column or page width.
@@ -164,10 +166,19 @@ class ResultPlotter:
         r = self.result
         ax.set_axis_off()
         handles = []
-        for i in range(r.n):
-            c = pair_colour(i)
-            handles.append(Line2D([], [], color=c, lw=1.6, label=f"UAV {i + 1} path"))
-            handles.append(Line2D([], [], color=c, lw=1.4, ls="--", label=f"platform {i + 1} path"))
+        if r.n <= _FEW_PAIRS:
+            for i in range(r.n):
+                c = pair_colour(i)
+                handles.append(Line2D([], [], color=c, lw=1.6, label=f"UAV {i + 1} path"))
+                handles.append(
+                    Line2D([], [], color=c, lw=1.4, ls="--", label=f"platform {i + 1} path")
+                )
+        else:  # many pairs: one entry per colour, and the line styles once
+            handles.append(Line2D([], [], color="#555555", lw=1.6, label="UAV path"))
+            handles.append(Line2D([], [], color="#555555", lw=1.4, ls="--", label="platform path"))
+            colours = min(r.n, len(PAIR_COLOURS))
+            for i in range(colours):
+                handles.append(Patch(fc=pair_colour(i), label=f"pair {i + 1}"))
         handles += [
             Line2D(
                 [], [], ls="", marker="o", ms=5, mfc="#555555", mec="k", label="UAV (true size)"
@@ -187,20 +198,29 @@ class ResultPlotter:
             Patch(fc=TARGET_COLOUR, alpha=0.35, ec=TARGET_COLOUR, label="target sphere"),
             Line2D([], [], color=WALL_COLOUR, lw=0.8, label="workspace boundary"),
         ]
-        ncol = 2 if r.n <= 4 else 3
+        ncol = 2 if len(handles) <= 14 else 3
         leg = ax.legend(handles=handles, loc="upper center", ncol=ncol, frameon=False)
         leg.set_in_layout(False)
         snap = ", ".join(_fmt_time(t) for t in times)
         m = r.metrics
-        landed = "; ".join(
-            f"pair {p.pair + 1}: "
-            + (f"landed at t = {p.landing_time:.0f} s" if p.landed else "not landed")
-            for p in m.pairs
-        )
-        ax.text(
+        if r.n <= 3:
+            landed = "; ".join(
+                f"pair {p.pair + 1}: "
+                + (f"landed at t = {p.landing_time:.0f} s" if p.landed else "not landed")
+                for p in m.pairs
+            )
+        else:
+            times_landed = [p.landing_time for p in m.pairs if p.landed]
+            landed = f"{len(times_landed)} of {r.n} pairs landed"
+            if times_landed:
+                landed += f", the last at t = {max(times_landed):.0f} s"
+        who = "the UAVs" if r.n <= _FEW_PAIRS else "UAV 1"
+        if r.n > len(PAIR_COLOURS):
+            landed = f"Colours repeat every {len(PAIR_COLOURS)} pairs.\n" + landed
+        text = ax.text(
             0.5,
-            0.5,
-            f"Bodies drawn at t = {snap} s\n(grey numbers beside the bodies give the time).\n"
+            0.44 if len(handles) <= 14 else 0.3,
+            f"Bodies drawn at t = {snap} s\n(grey numbers beside {who} give the time).\n"
             f"{landed}.\nL: {m.lyapunov_initial:.4g} -> {m.lyapunov_final:.4g}",
             transform=ax.transAxes,
             ha="center",
@@ -208,6 +228,7 @@ class ResultPlotter:
             fontsize=10,
             linespacing=1.4,
         )
+        text.set_in_layout(False)
 
     def _draw_2d(self, ax, times: list[float], axes: tuple[int, int]) -> None:
         r = self.result
@@ -270,8 +291,11 @@ class ResultPlotter:
                         zorder=5,
                     )
                 )
-                # Label each snapshot beside the UAV, once where several UAVs share a spot.
+                # Label each snapshot beside the UAV, once where several UAVs share a spot;
+                # with many pairs, only beside UAV 1.
                 text, u, v = _fmt_time(t), uav[k, i, a], uav[k, i, b]
+                if i > 0 and r.n > _FEW_PAIRS:
+                    continue
                 if any(s == text and np.hypot(u - x, v - y) < near for s, x, y in labelled):
                     continue
                 labelled.append((text, u, v))
