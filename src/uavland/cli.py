@@ -163,9 +163,13 @@ def build_parser() -> _Parser:
         "Write a valid random scenario (Table I radii and gains, no initial overlap).",
         "uavland scenario random --pairs 20 --obstacles 5 --seed 1 --out random20.yaml",
     )
-    s_rand.add_argument("--pairs", type=_count(1), required=True, metavar="N")
-    s_rand.add_argument("--obstacles", type=_count(0), default=0, metavar="Q")
-    s_rand.add_argument("--seed", type=int, default=0, metavar="S")
+    s_rand.add_argument(
+        "--pairs", type=_count(1), required=True, metavar="N", help="number of pairs (>= 1)"
+    )
+    s_rand.add_argument(
+        "--obstacles", type=_count(0), default=0, metavar="Q", help="number of obstacles (0)"
+    )
+    s_rand.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (0)")
     s_rand.add_argument(
         "--workspace",
         type=_positive,
