@@ -219,7 +219,7 @@ class ResultPlotter:
             landed = f"Colours repeat every {len(PAIR_COLOURS)} pairs.\n" + landed
         text = ax.text(
             0.5,
-            0.44 if len(handles) <= 14 else 0.3,
+            0.44,
             f"Bodies drawn at t = {snap} s\n(grey numbers beside {who} give the time).\n"
             f"{landed}.\nL: {m.lyapunov_initial:.4g} -> {m.lyapunov_final:.4g}",
             transform=ax.transAxes,
@@ -429,7 +429,9 @@ class ResultPlotter:
             fig = _new_figure(7.0, 3.6)
             ax = fig.subplots()
             for i in range(r.n):
-                ax.plot(r.t, err[:, i], color=pair_colour(i), lw=1.3, label=f"pair {i + 1}")
+                # Past 8 pairs colours repeat and a legend entry per pair would not fit.
+                label = f"pair {i + 1}" if r.n <= len(PAIR_COLOURS) else None
+                ax.plot(r.t, err[:, i], color=pair_colour(i), lw=1.3, label=label)
             for pm in r.metrics.pairs:
                 if pm.landing_time is not None:
                     ax.axvline(pm.landing_time, color=pair_colour(pm.pair), lw=0.8, ls=":")

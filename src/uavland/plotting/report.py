@@ -32,6 +32,7 @@ from uavland.plotting._common import (
 __all__ = ["write_report", "report_html", "scene_figure", "REPORT_NAME"]
 
 REPORT_NAME = "report.html"
+DETAILED_PAIRS = 12  # up to this many pairs the 3-D view draws spheres and trails
 RESULT_NAME = "result.npz"
 
 _FIGURE_TITLES = {
@@ -79,8 +80,9 @@ def scene_figure(result, *, n_frames: int = 121):
     """The interactive 3-D plotly Figure of a run, with frames at :func:`frame_times`.
 
     Static traces: workspace box, obstacles, targets, full paths (faint). Animated traces, per
-    pair: UAV sphere, platform sphere, UAV trail, platform trail; and one marker trace with
-    every body centre. The slider steps through the frames; a frame is the state at its time.
+    pair (up to :data:`DETAILED_PAIRS` pairs): UAV sphere, platform sphere, UAV trail, platform
+    trail; and one marker trace with every body centre. The slider steps through the frames;
+    a frame is the state at its time.
     """
     import plotly.graph_objects as go
 
@@ -153,10 +155,14 @@ def scene_figure(result, *, n_frames: int = 121):
             )
     n_static = len(traces)
 
+    # Spheres and trails cost O(n) and O(n K) numbers per frame; past a dozen pairs the page
+    # would grow to tens of MB, so large runs get centre markers (and the faint paths) only.
+    detailed = n <= DETAILED_PAIRS
+
     def moving(k: int) -> list:
         """The animated traces at frame k (same order every frame)."""
         out = []
-        for i in range(n):
+        for i in range(n if detailed else 0):
             c = pair_colour(i)
             out.append(
                 go.Surface(
