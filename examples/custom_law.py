@@ -31,7 +31,7 @@ class StrongerAvoidance(uavland.ControlLaw):
 def main() -> None:
     scenario = uavland.scenarios.paper()
     for law in ("exact", "stronger-avoidance"):
-        r = uavland.simulate(scenario, law=law, t_end=400.0, solver="radau")
+        r = uavland.simulate(scenario, law=law, t_end=200.0, solver="radau")
         gaps = r.metrics.min_clearance
         print(
             f"{law:>18}: {r.status.value}, smallest UAV-obstacle gap {gaps['uav_obstacle']:.2f} m,"

@@ -1,8 +1,13 @@
-"""Every script in examples/ runs (python-control does the same, so the docs never rot)."""
+"""Every script in examples/ runs (python-control does the same, so the docs never rot).
+
+Each runs in its own interpreter: an example may register a control law, and that must not
+leak into the other tests.
+"""
 
 from __future__ import annotations
 
-import runpy
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,7 +16,9 @@ EXAMPLES = sorted((Path(__file__).parents[1] / "examples").glob("*.py"))
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
-def test_example_runs(path, capsys):
-    runpy.run_path(str(path), run_name="__main__")
-    out = capsys.readouterr().out
-    assert out.strip(), f"{path.name} printed nothing"
+def test_example_runs(path):
+    proc = subprocess.run(
+        [sys.executable, str(path)], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip(), f"{path.name} printed nothing"
