@@ -177,7 +177,7 @@ def test_existing_out_is_refused(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["run", "--law", "exct"], "error: --law: unknown law 'exct' (did you mean 'exact'?); "),
+        (["run", "--law", "exct"], "error: --law: unknown law 'exct' (did you mean 'exact'?)\n"),
         (["run", "--t-end", "abc"], "error: argument --t-end: expected a number, got 'abc'"),
         (["run", "--rtol", "0"], "error: argument --rtol: must be a positive finite number"),
         (["run", "--atol", "nan"], "error: argument --atol: must be a positive finite number"),

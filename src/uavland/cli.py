@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterator, Sequence
 from importlib import metadata
 from pathlib import Path
 
-from uavland.io import InputError, suggest
+from uavland.io import InputError, suggest, unknown_law
 
 __all__ = ["main", "build_parser"]
 
@@ -449,11 +449,7 @@ def _cmd_run(args) -> int:
     settings = scenario.simulation.model_dump()
     if args.law is not None:
         if args.law not in LAWS:
-            raise InputError(
-                "--law",
-                f"unknown law {args.law!r}{suggest(args.law, list(LAWS))}; "
-                f"choose one of {sorted(LAWS)}",
-            )
+            raise InputError("--law", unknown_law(args.law))
         settings["law"] = args.law
     for key in ("t_end", "rtol", "atol"):
         if getattr(args, key) is not None:

@@ -265,10 +265,15 @@ def _check_law(scenario: Scenario) -> None:
 
     law = scenario.simulation.law
     if law not in LAWS:
-        raise InputError(
-            "simulation.law",
-            f"unknown law {law!r}{suggest(law, list(LAWS))}; choose one of {sorted(LAWS)}",
-        )
+        raise InputError("simulation.law", unknown_law(law))
+
+
+def unknown_law(law: str) -> str:
+    """The problem text for a law name that is not registered."""
+    from uavland.model.control import LAWS
+
+    hint = suggest(law, list(LAWS))
+    return f"unknown law {law!r}" + (hint or f"; choose one of: {', '.join(sorted(LAWS))}")
 
 
 def scenario_from_data(data: object) -> Scenario:
