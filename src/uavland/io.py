@@ -293,6 +293,15 @@ def scenario_from_data(data: object) -> Scenario:
     return scenario
 
 
+def _json_object(pairs: list[tuple[str, object]]) -> dict:
+    seen: dict = {}
+    for key, value in pairs:
+        if key in seen:
+            raise InputError("JSON", f"duplicate key {key!r}")
+        seen[key] = value
+    return seen
+
+
 def _kind(value: object) -> str:
     if isinstance(value, str):
         return "a string"
@@ -307,7 +316,7 @@ def parse_scenario(text: str, fmt: str = "yaml", source: str = "<text>") -> Scen
     """A Scenario from YAML or JSON text (``fmt`` "yaml" or "json")."""
     try:
         if fmt == "json":
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_json_object)
         else:
             data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except InputError as exc:  # duplicate key
