@@ -318,7 +318,7 @@ def test_sigint_leaves_no_folder(tmp_path):
     while not any(tmp_path.iterdir()) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)
     assert proc.poll() is None, "the run ended before it could be interrupted"
-    time.sleep(0.3)  # well inside the integration
+    time.sleep(0.1)  # inside the run: the folder exists only from just before simulate()
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
