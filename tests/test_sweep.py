@@ -79,3 +79,38 @@ def test_sweep_rows_match_single_runs(scheduler, tmp_path):
 
     assert pq.read_table(pq_path).num_rows == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv", "sweep.parquet"]
+
+
+def test_sweep_command_writes_a_table(tmp_path, capsys):
+    from uavland.cli import main
+
+    out = tmp_path / "grid.csv"
+    rc = main(
+        ["sweep", "single", "--set", "gains.zeta", "1", "5", "--set", "gains.delta_uav",
+         "[10,10,10]", "--t-end", "50", "--scheduler", "synchronous", "--out", str(out), "-q"]
+    )  # fmt: skip
+    assert rc == 0
+    lines = out.read_text().splitlines()
+    assert len(lines) == 3  # header + 2 runs
+    assert lines[0].startswith("scenario,gains.zeta,gains.delta_uav,status")
+    assert "2 runs in" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["sweep", "paper"], "error: --set: give at least one --set FIELD VALUE... to sweep\n"),
+        (["sweep", "paper", "--set", "gains.zeta"], "error: --set: give a field and at least"),
+        (["sweep", "paper", "--set", "gains.zetta", "1"], "error: gains.zetta: no such field"),
+        (["sweep", "paper", "--set", "gains.psi", "0"], "error: gains.psi: must be greater than 0"),
+    ],
+)
+def test_sweep_command_bad_input_is_one_line(argv, message, tmp_path, capsys, monkeypatch):
+    from uavland.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(message)
+    assert err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []  # nothing written

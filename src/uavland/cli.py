@@ -215,6 +215,48 @@ def build_parser() -> _Parser:
     anim.add_argument("--format", choices=("mp4", "gif"), default="mp4", dest="fmt")
     anim.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     anim.set_defaults(func=_cmd_animate)
+
+    sweep = _add(
+        sub,
+        "sweep",
+        "Run a grid of parameter values on Dask and write one summary row per run.",
+        "uavland sweep paper --set gains.zeta 1 5 25 --set gains.alpha 10 100 --t-end 600",
+    )
+    sweep.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper",
+        metavar="SCENARIO",
+        help="the base scenario: a file or a built-in name (default: paper)",
+    )
+    sweep.add_argument(
+        "--set",
+        nargs="+",
+        action="append",
+        default=[],
+        metavar=("FIELD", "VALUE"),
+        help="a field path and its values, e.g. --set gains.zeta 1 5 25 or "
+        "--set gains.delta_uav [10,10,10] [20,20,20]; repeat for a grid",
+    )
+    sweep.add_argument("--law", help="control law: exact (default) or paper")
+    sweep.add_argument("--t-end", type=_positive, metavar="T", help="final time (s)")
+    sweep.add_argument("--rtol", type=_positive, metavar="R", help="relative tolerance")
+    sweep.add_argument("--atol", type=_positive, metavar="A", help="absolute tolerance")
+    sweep.add_argument(
+        "--scheduler",
+        choices=("processes", "threads", "synchronous"),
+        default="processes",
+        help="Dask scheduler (processes)",
+    )
+    sweep.add_argument("--workers", type=_count(1), metavar="N", help="worker count (all cores)")
+    sweep.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE",
+        help="table to write, .csv or .parquet (default sweeps/<name>-<timestamp>.csv)",
+    )
+    sweep.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=_cmd_sweep)
     return parser
 
 
@@ -540,6 +582,62 @@ def _cmd_animate(args) -> int:
     )
     print(f"wrote {path}")
     return EXIT_OK
+
+
+# -- sweep ------------------------------------------------------------------------------------
+def _sweep_values(items: list[str]) -> tuple[str, list]:
+    import yaml
+
+    if len(items) < 2:
+        raise InputError("--set", f"give a field and at least one value, got {' '.join(items)!r}")
+    field, *texts = items
+    values = []
+    for text in texts:
+        try:
+            values.append(yaml.safe_load(text))
+        except yaml.YAMLError:
+            raise InputError(f"--set {field}", f"cannot read value {text!r}") from None
+    return field, values
+
+
+def _cmd_sweep(args) -> int:
+    from uavland import sweep
+    from uavland.model.control import LAWS
+
+    base, _ = _resolve_scenario(args.scenario)
+    if not args.set:
+        raise InputError("--set", "give at least one --set FIELD VALUE... to sweep")
+    grid = dict(_sweep_values(items) for items in args.set)
+    if args.law is not None and args.law not in LAWS:
+        raise InputError("--law", unknown_law(args.law))
+    out = args.out
+    if out is None:
+        safe = re.sub(r"[^A-Za-z0-9._-]+", "-", base.name).strip("-.") or "sweep"
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        out = Path("sweeps") / f"{safe}-{stamp}.csv"
+    if out.suffix.lower() not in (".csv", ".parquet"):
+        raise InputError("--out", f"{out}: write .csv or .parquet")
+    if out.exists():
+        raise InputError("--out", f"{out} already exists; choose a new file")
+    runs = sweep.grid(base, grid)
+    options = {k: getattr(args, k) for k in ("law", "t_end", "rtol", "atol")}
+    start = time.perf_counter()
+    table = sweep.run(
+        runs,
+        scheduler=args.scheduler,
+        num_workers=args.workers,
+        progress=not args.quiet and sys.stderr.isatty(),
+        **{k: v for k, v in options.items() if v is not None},
+    )
+    wall = time.perf_counter() - start
+    out.parent.mkdir(parents=True, exist_ok=True)
+    path = table.to_parquet(out) if out.suffix.lower() == ".parquet" else table.to_csv(out)
+    counts: dict[str, int] = {}
+    for row in table:
+        counts[row["status"]] = counts.get(row["status"], 0) + 1
+    statuses = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    print(f"{len(table)} runs in {wall:.1f} s ({args.scheduler}): {statuses}; wrote {path}")
+    return EXIT_OK if all(row["status"] in ("landed", "max_time") for row in table) else 3
 
 
 # -- entry point ------------------------------------------------------------------------------
