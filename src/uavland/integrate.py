@@ -289,6 +289,11 @@ def _integrate_scipy(
                 rtol=1e-12,
             )
             x_hit = dense(contact_time)
+            for _ in range(8):  # exactly touching gives L = inf: report the last ulp before
+                if gap(x_hit) != 0.0:
+                    break
+                contact_time = float(np.nextafter(contact_time, t_old))
+                x_hit = dense(contact_time)
             contact = (
                 find_contact(x_hit, params) if model is None else contact_from_kernels(model, x_hit)
             )
@@ -296,7 +301,7 @@ def _integrate_scipy(
         if max_points is None:  # each step's dense output is kept unless thinning
             interpolants.append(dense)
             step_times.append(ode.t)
-        y_stop = dense(t_stop) if crossed_at is not None else ode.y.copy()
+        y_stop = x_hit if crossed_at is not None else ode.y.copy()
         rec.step(t_old, t_stop, y_stop, lambda ts, d=dense: d(ts).T, stopped=crossed_at is not None)
         if progress is not None:
             progress(t_stop)

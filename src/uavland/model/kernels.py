@@ -80,9 +80,11 @@ def _pair_phi(M, reach2, rc2_in, rc2):
         return 0.0, 0.0, 0.0
     w = m1 - m0
     t = (M - m0) / w
-    s = 1.0 - t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
-    ds = -30.0 * t * t * (1.0 - t) * (1.0 - t) / w
-    dds = -60.0 * t * (1.0 - t) * (1.0 - 2.0 * t) / (w * w)
+    u = 1.0 - t
+    poly = 462.0 + t * (-1980.0 + t * (3465.0 + t * (-3080.0 + t * (1386.0 - 252.0 * t))))
+    s = 1.0 - t**6 * poly
+    ds = -2772.0 * (t * u) ** 5 / w
+    dds = -13860.0 * (t * u) ** 4 * (1.0 - 2.0 * t) / (w * w)
     phi = s * inv
     dphi = ds * inv - s * inv * inv
     ddphi = dds * inv - 2.0 * ds * inv * inv + 2.0 * s * inv * inv * inv
@@ -162,6 +164,22 @@ def _all_pairs(m):
             out[k, 0] = i
             out[k, 1] = j
             k += 1
+    return out
+
+
+@_jit
+def _union_pairs(a, b, n):
+    """Sorted unique rows of the two (K, 2) pair lists a, b (i < j < n)."""
+    keys = np.empty(a.shape[0] + b.shape[0], dtype=np.int64)
+    for k in range(a.shape[0]):
+        keys[k] = a[k, 0] * n + a[k, 1]
+    for k in range(b.shape[0]):
+        keys[a.shape[0] + k] = b[k, 0] * n + b[k, 1]
+    keys = np.unique(keys)
+    out = np.empty((keys.shape[0], 2), dtype=np.int64)
+    for k in range(keys.shape[0]):
+        out[k, 0] = keys[k] // n
+        out[k, 1] = keys[k] % n
     return out
 
 
@@ -901,6 +919,10 @@ class Kernels:
                 )
             self.cut = np.array([(self.cut_start * R) ** 2, R**2])
             self._all = None
+        self._skin = 0.25 * (R or 0.0)
+        self._list = None
+        self._list_pos = None
+        self.list_builds = 0
 
     def _with_gains(self, idx: np.ndarray):
         """(idx (K, 2), UAV gains (K, 2), platform gains (K, 2)): contiguous per-pair gains."""
@@ -917,16 +939,27 @@ class Kernels:
 
     # the pairs that interact at state x: all of them, or the neighbours within R
     def pairs(self, x: np.ndarray):
-        """(pairs (K, 2) i < j, their UAV and platform gains (K, 2) each) that may interact."""
+        """(pairs (K, 2) i < j, their UAV and platform gains (K, 2) each) that may interact.
+
+        With a cut, a Verlet list: every pair whose UAVs or platforms were closer than
+        R + skin when the list was built, rebuilt once any body has moved skin / 2 since; the
+        terms of listed pairs beyond R are exactly zero, so the result is exact.
+        """
         if self._all is not None:
             return self._all
         blocks = np.asarray(x, dtype=float).reshape(self.n, 4, 3)
-        uav = neighbour_pairs(blocks[:, 0], self.interaction_radius)
-        plat = neighbour_pairs(blocks[:, 2], self.interaction_radius)
-        both = np.concatenate([uav, plat])
-        if both.shape[0]:
-            both = np.unique(both, axis=0)
-        return self._with_gains(both.reshape(-1, 2))
+        pos = blocks[:, [0, 2]]
+        if self._list is not None:
+            moved = np.max(np.sum((pos - self._list_pos) ** 2, axis=-1))
+            if moved < (0.5 * self._skin) ** 2:
+                return self._list
+        reach = self.interaction_radius + self._skin
+        uav = neighbour_pairs(blocks[:, 0], reach)
+        plat = neighbour_pairs(blocks[:, 2], reach)
+        self._list = self._with_gains(_union_pairs(uav, plat, self.n))
+        self._list_pos = pos.copy()
+        self.list_builds += 1
+        return self._list
 
     def force(self, x: np.ndarray) -> np.ndarray:
         """The law's f, shape (2 n, 3)."""

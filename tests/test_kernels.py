@@ -1,0 +1,169 @@
+"""Compiled kernels (uavland.model.kernels) against the numpy reference, to rounding."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import grid_scenario, perturbed_state
+
+import uavland
+from uavland.model import control, jacobian, potentials
+from uavland.model.kernels import EVENT_GAP_CAP, Kernels, _pair_phi, neighbour_pairs
+
+EPS = np.finfo(float).eps
+# Sums of O(n (n + q + 6)) terms of both signs: allow a few hundred ulps of the largest term.
+ROUNDING = 512 * EPS
+
+CASES = [(1, False), (1, True), (2, False), (2, True), (5, False), (5, True)]
+
+
+@pytest.fixture(
+    scope="module", params=CASES, ids=[f"n{n}-{'obst' if o else 'free'}" for n, o in CASES]
+)
+def case(request):
+    n, with_obstacles = request.param
+    sc = grid_scenario(n, with_obstacles, seed=n)
+    return sc, perturbed_state(sc, seed=n + 10)
+
+
+def close(a, b, scale):
+    err = np.max(np.abs(np.asarray(a) - np.asarray(b)))
+    assert err <= ROUNDING * scale, (err, scale)
+
+
+@pytest.mark.parametrize("law", ["exact", "paper"])
+def test_force_rhs_and_jacobian_match_numpy(case, law):
+    sc, x = case
+    p = sc.params
+    k = Kernels(p, law)
+    ref_law = control.get_law(law)
+    f0 = ref_law.force(x, p)
+    close(k.force(x), f0, np.max(np.abs(f0)))
+    r0 = control.closed_loop_rhs(x, p, ref_law)
+    close(k.rhs(x), r0, np.max(np.abs(f0)) + np.max(np.abs(r0)))
+    J0 = jacobian.closed_loop_jacobian(x, p, ref_law)
+    J1 = k.jacobian(x)
+    close(J1, J0, np.max(np.abs(J0)))
+    # the preconditioner's blocks are exactly the per-pair diagonal blocks of J
+    blocks = k.block_jacobian(x)
+    for i in range(p.n):
+        close(blocks[i], J1[12 * i : 12 * i + 12, 12 * i : 12 * i + 12], np.max(np.abs(J0)))
+
+
+def test_lyapunov_breakdown_and_gaps_match_numpy(case):
+    sc, x = case
+    p = sc.params
+    k = Kernels(p, "exact")
+    ref = potentials.lyapunov_breakdown(x, p)
+    got = k.breakdown(x)
+    assert set(got) == set(ref)
+    scale = sum(abs(v) for v in ref.values())
+    for key in ref:
+        assert abs(got[key] - ref[key]) <= ROUNDING * scale, key
+    assert abs(k.lyapunov(x) - potentials.lyapunov(x, p)) <= ROUNDING * scale
+    gaps = potentials.clearances(x, p)
+    want = [np.min(g) if g.size else np.inf for g in gaps]
+    np.testing.assert_allclose(k.gaps(x), want, rtol=ROUNDING)
+    assert k.min_gap(x) == pytest.approx(min(want), rel=ROUNDING)
+    assert k.event_gap(x) == pytest.approx(min(min(want), EVENT_GAP_CAP), rel=ROUNDING)
+
+
+def test_compiled_diagnostics_match_numpy_loop(paper):
+    r = uavland.simulate(paper, t_end=30.0, max_points=40)
+    for law in ("exact", "paper"):
+        ctl = control.get_law(law)
+        fast = uavland.metrics.evaluate_trajectory(r.y, paper.params, ctl)
+        slow = uavland.metrics.evaluate_trajectory(r.y, paper.params, ctl, compiled=False)
+        scale = np.max(np.abs(slow.lyapunov))
+        close(fast.lyapunov, slow.lyapunov, scale)
+        close(fast.lyapunov_rate, slow.lyapunov_rate, scale * 1e2)
+        close(fast.dissipation, slow.dissipation, np.max(np.abs(slow.dissipation)))
+        for key in slow.breakdown:
+            close(fast.breakdown[key], slow.breakdown[key], scale)
+        for key in slow.clearance:
+            np.testing.assert_allclose(fast.clearance[key], slow.clearance[key], rtol=ROUNDING)
+
+
+def test_neighbour_pairs_equal_brute_force():
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 100, size=(300, 3))
+    got = {tuple(p) for p in neighbour_pairs(pos, 9.0)}
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    i, j = np.nonzero(np.triu(d < 9.0, k=1))
+    assert got == set(zip(i.tolist(), j.tolist(), strict=True))
+    assert len(got) > 50  # the check is not vacuous
+
+
+# --- the interaction-radius cut ------------------------------------------------------------------
+
+
+def test_cut_phi_is_smooth_at_both_band_edges():
+    """phi, phi', phi'' are continuous at r_in and R (L is C^2; the smoothstep is C^5)."""
+    reach2 = 4.0
+    rc2_in, rc2 = 10.0**2, 20.0**2
+    for edge in (0.5 * (rc2_in - reach2), 0.5 * (rc2 - reach2)):
+        below = np.array(_pair_phi(edge * (1 - 1e-9), reach2, rc2_in, rc2))
+        above = np.array(_pair_phi(edge * (1 + 1e-9), reach2, rc2_in, rc2))
+        np.testing.assert_allclose(below, above, rtol=1e-6, atol=1e-12)
+    inside = np.array(_pair_phi(20.0, reach2, rc2_in, rc2))
+    np.testing.assert_allclose(inside, [1 / 20.0, -1 / 400.0, 2 / 8000.0], rtol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def cut_case():
+    sc = grid_scenario(6, True, seed=4)
+    x = perturbed_state(sc, seed=5)
+    # R = 45 m: on the 40 m grid some pairs sit inside the band, some beyond, some within r_in
+    return sc, x, Kernels(sc.params, "exact", interaction_radius=45.0)
+
+
+def test_cut_force_is_the_gradient_of_the_cut_lyapunov(cut_case):
+    sc, x, k = cut_case
+    f = k.force(x)
+    pos_index = np.concatenate(
+        [
+            np.arange(sc.n)[:, None] * 12 + np.arange(3),
+            np.arange(sc.n)[:, None] * 12 + 6 + np.arange(3),
+        ]
+    )
+    num = np.empty_like(f)
+    for body in range(2 * sc.n):
+        for a in range(3):
+            h = 1e-5
+            xp, xm = x.copy(), x.copy()
+            xp[pos_index[body, a]] += h
+            xm[pos_index[body, a]] -= h
+            num[body, a] = (k.lyapunov(xp) - k.lyapunov(xm)) / (2 * h)
+    # central differences: error ~ h^2 L''' + eps L / h
+    np.testing.assert_allclose(f, num, rtol=0, atol=1e-6 * np.max(np.abs(f)))
+    assert not np.allclose(f, Kernels(sc.params, "exact").force(x))  # the cut changes something
+
+
+@pytest.mark.parametrize("law", ["exact", "paper"])
+def test_cut_jacobian_matches_finite_differences(cut_case, law):
+    sc, x, _ = cut_case
+    k = Kernels(sc.params, law, interaction_radius=45.0)
+    J = k.jacobian(x)
+    num = np.empty_like(J)
+    for c in range(x.size):
+        h = 1e-6 * max(1.0, abs(x[c]))
+        xp, xm = x.copy(), x.copy()
+        xp[c] += h
+        xm[c] -= h
+        num[:, c] = (k.rhs(xp) - k.rhs(xm)) / (2 * h)
+    np.testing.assert_allclose(J, num, rtol=0, atol=1e-6 * np.max(np.abs(J)))
+
+
+def test_cut_beyond_every_distance_is_the_paper_model(case):
+    sc, x = case
+    if sc.n < 2:
+        pytest.skip("needs two pairs: the cut only acts on pair terms")
+    far = Kernels(sc.params, "exact", interaction_radius=1e4)  # cut starts at 5 km
+    exact = Kernels(sc.params, "exact")
+    close(far.force(x), exact.force(x), np.max(np.abs(exact.force(x))))
+    close(far.jacobian(x), exact.jacobian(x), np.max(np.abs(exact.jacobian(x))))
+
+
+def test_cut_radius_must_exceed_contact():
+    with pytest.raises(ValueError, match="interaction_radius"):
+        Kernels(uavland.scenarios.paper().params, "exact", interaction_radius=10.0)
