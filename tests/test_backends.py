@@ -178,15 +178,20 @@ def test_cvode_t_eval_and_progress(paper, table1_runs):
 def test_cvode_failure_is_solver_failed_with_its_message(paper, monkeypatch):
     from uavland.model.kernels import Kernels
 
-    real = Kernels.rhs
+    real = Kernels.bound
 
-    def poisoned(self, x, out=None):
-        out = real(self, x, out)
-        if x[2] < 99.0:  # once UAV 0 has descended 1 m, the dynamics turn to NaN
-            out[:] = np.nan
-        return out
+    def poisoned(self):
+        rhs, jac, gap = real(self)
 
-    monkeypatch.setattr(Kernels, "rhs", poisoned)
+        def bad_rhs(x, out):
+            rhs(x, out)
+            if x[2] < 99.0:  # once UAV 0 has descended 1 m, the dynamics turn to NaN
+                out[:] = np.nan
+            return out
+
+        return bad_rhs, jac, gap
+
+    monkeypatch.setattr(Kernels, "bound", poisoned)
     r = uavland.simulate(paper, t_end=100.0, solver="cvode")
     assert r.status is uavland.Status.SOLVER_FAILED
     assert "solver failed" in r.message or "non-finite" in r.message

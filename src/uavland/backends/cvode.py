@@ -11,14 +11,20 @@ Two linear-solver set-ups for the Newton iteration of each implicit step:
   are weak, so GMRES converges in a few iterations. Memory and work are O(n) per Krylov
   vector plus the O(K) pair loop of the RHS, where a dense LU would be O(n^3).
 
-Collision and boundary events: one CVODE root function, the smallest surface gap of the
-state (continuous; its argmin may switch, which root finding tolerates). CVODE checks its
-sign on every step and locates the crossing on its own interpolant, so the run stops at the
-contact and never integrates through it. scikit-sundae does not expose CVODE's
-interpolant (CVodeGetDky) after the run, so the dense output for ``Result.at`` samples it at
-4 interior points of every step while the step is current and keeps one degree-5 polynomial
-per step (:class:`~uavland.backends._steppoly.StepPolynomials`); for n > STEP_SAMPLING_MAX_N
-a cubic Hermite through the steps. ``t_eval`` samples come from CVODE's own interpolation.
+Collision and boundary events: one CVODE root function, min(smallest surface gap, 1 m)
+(:meth:`~uavland.model.kernels.Kernels.event_gap`; continuous, zero exactly at a contact).
+CVODE checks its sign on every step and locates the crossing on its own interpolant, so the
+run stops at the contact and never integrates through it.
+
+Dense output for ``Result.at``: scikit-sundae does not expose CVODE's interpolant
+(CVodeGetDky) after the run, so :class:`~uavland.backends._steppoly.StepLagrange` rebuilds it
+from the accepted steps (degree-5 Lagrange through the neighbouring steps; on Table I it
+differs from CVODE's own interpolant by < 0.6 (rtol |x| + atol) at mid-steps). ``t_eval``
+samples come from CVODE's own interpolation.
+
+Two drivers: with no ``progress``, ``t_eval`` or ``max_points`` and n <= FAST_PATH_MAX_N the
+whole run is one ``CVODE.solve`` call (no Python between steps); otherwise a step-by-step loop
+(``onestep``) that calls ``progress`` after every step and thins the samples as it goes.
 """
 
 from __future__ import annotations
@@ -27,18 +33,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from uavland.backends._record import HermiteDense, Recorder
-from uavland.backends._steppoly import STEP_NODES, StepPolynomials
+from uavland.backends._record import Recorder
+from uavland.backends._steppoly import StepLagrange
 from uavland.model.kernels import Kernels, block_apply, block_inverse
 
-__all__ = ["integrate_cvode", "STEP_SAMPLING_MAX_N"]
-
-# Up to this n the dense output samples CVODE's own interpolant at 4 interior points of every
-# step (exact for its order <= 5 polynomial; 4 cheap calls per step). Above it, a cubic
-# Hermite through the steps with y' = f(y) (no extra storage; less accurate in the stiff
-# velocity components, where f is a difference of large terms).
-STEP_SAMPLING_MAX_N = 100
-DENSE_OUTPUT_QUINTIC_MAX_N = 0
+__all__ = ["integrate_cvode", "TOL_SCALE", "FAST_PATH_MAX_N"]
 
 _ROOT_RETURN = 2  # CV_ROOT_RETURN
 
@@ -48,6 +47,9 @@ _ROOT_RETURN = 2  # CV_ROOT_RETURN
 # (rtol |x| + atol) at the requested tolerances, 3.7 at a tenth of them, where Radau gives
 # 0.42. Scaling keeps "rtol" meaning the same accuracy on every back-end (cost: ~1.4x steps).
 TOL_SCALE = 0.1
+
+# The one-call driver keeps every step in memory: (steps, 12 n) floats.
+FAST_PATH_MAX_N = 100
 
 
 def integrate_cvode(
@@ -66,18 +68,16 @@ def integrate_cvode(
     """Integrate with CVODE BDF; returns an :class:`uavland.integrate.IntegrationOutput`."""
     from sksundae.cvode import CVODE, CVODEPrecond
 
-    from uavland.integrate import IntegrationOutput, contact_from_kernels
-
     x0 = np.ascontiguousarray(x0, dtype=float)
-
     calls = [0]  # every RHS evaluation, the Krylov difference quotients included
+    model_rhs, model_jac, model_gap = model.bound()
 
     def rhs(_t, y, yp):
         calls[0] += 1
-        model.rhs(y, yp)
+        model_rhs(y, yp)
 
     def events(_t, y, g):
-        g[0] = model.event_gap(y)
+        g[0] = model_gap(y)
 
     events.terminal = [True]
     events.direction = [-1]
@@ -89,21 +89,22 @@ def integrate_cvode(
         num_events=1,
         max_num_steps=1_000_000,
     )
+    store: dict = {"nje": 0}
     if linear == "dense":
 
         def jac(_t, y, _yp, JJ):
-            model.jacobian(y, JJ)
+            store["nje"] += 1
+            model_jac(y, JJ)
 
         options.update(linsolver="dense", jacfn=jac)
     elif linear == "krylov":
-        store = {}
 
         def psetup(_t, y, _yp, jok, jnew, gamma):
             if jok and "blocks" in store:
                 jnew[0] = 0
             else:
                 store["blocks"] = model.block_jacobian(y)
-                store["nje"] = store.get("nje", 0) + 1
+                store["nje"] += 1
                 jnew[0] = 1
             store["inv"] = block_inverse(store["blocks"], gamma)
 
@@ -117,22 +118,44 @@ def integrate_cvode(
         raise ValueError(f"linear: 'dense' or 'krylov', got {linear!r}")
 
     solver = CVODE(rhs, **options)
+    one_call = (
+        progress is None and t_eval is None and max_points is None and model.n <= FAST_PATH_MAX_N
+    )
+    if one_call:
+        run = _solve_in_one_call(solver, model, x0, t_end)
+    else:
+        run = _solve_step_by_step(solver, model, x0, t_end, t_eval, max_points, progress)
+    return _output(run, model, calls[0], store["nje"])
+
+
+def _solve_in_one_call(solver, model: Kernels, x0: np.ndarray, t_end: float) -> dict:
+    sol = solver.solve(np.array([0.0, t_end]), x0)
+    t = np.atleast_1d(np.asarray(sol.t, dtype=float))
+    y = np.asarray(sol.y, dtype=float).reshape(t.size, -1)
+    run = {"t": t, "y": y, "steps_t": t, "steps_y": y, "success": bool(sol.success)}
+    run["message"] = "" if sol.success else f"solver failed at t = {t[-1]:.6g}: {sol.message}"
+    run["hit"] = sol.success and sol.t_events is not None and len(sol.t_events) > 0
+    bad = ~np.all(np.isfinite(y), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        run.update(t=t[:k], y=y[:k], steps_t=t[:k], steps_y=y[:k], success=False, hit=False)
+        run["message"] = f"non-finite state at t = {t[k]:.6g}"
+    run["steps"] = max(run["t"].size - 1, 0)
+    return run
+
+
+def _solve_step_by_step(solver, model, x0, t_end, t_eval, max_points, progress) -> dict:
     solver.init_step(0.0, x0)
     rec = Recorder(x0, t_eval, max_points)
-    keep_steps = max_points is None  # dense output from every step unless thinning
-    sample_steps = keep_steps and model.n <= STEP_SAMPLING_MAX_N
-    step_t, step_y, step_nodes = [0.0], [x0.copy()], []
-
-    t_prev, steps, success, message = 0.0, 0, True, ""
-    contact, contact_time = None, None
-    nfev = njev = 0
+    keep_steps = max_points is None  # the dense output needs every step
+    steps_t, steps_y = [0.0], [x0.copy()]
+    t_prev, steps, success, message, hit = 0.0, 0, True, "", False
 
     def interpolate(ts):
         return np.stack([np.array(solver.step(float(tq)).y, dtype=float) for tq in ts])
 
     while True:
         out = solver.step(t_end, method="onestep", tstop=t_end)
-        nfev, njev = int(out.nfev), int(out.njev)
         if not out.success:
             success, message = False, f"solver failed at t = {t_prev:.6g}: {out.message}"
             break
@@ -140,67 +163,70 @@ def integrate_cvode(
         if t_now <= t_prev:  # CVODE re-reports its last step after an interpolation call
             continue
         y = np.array(out.y, dtype=float)
-        steps += 1
         if not np.all(np.isfinite(y)):
             success, message = False, f"non-finite state at t = {t_now:.6g}"
             break
+        steps += 1
         hit = out.status == _ROOT_RETURN
-        if hit:
-            for _ in range(8):  # exactly touching gives L = inf: report the last ulp before
-                if model.min_gap(y) != 0.0:
-                    break
-                t_now = float(np.nextafter(t_now, t_prev))
-                y = interpolate([t_now])[0]
-            contact_time = t_now
-            contact = contact_from_kernels(model, y)
         rec.step(t_prev, t_now, y, interpolate, stopped=hit)
-        if sample_steps:
-            nodes = t_prev + STEP_NODES[1:-1] * (t_now - t_prev)
-            step_nodes.append(np.vstack([step_y[-1], interpolate(nodes), y]))
         if keep_steps:
-            step_t.append(t_now)
-            step_y.append(y)
+            steps_t.append(t_now)
+            steps_y.append(y)
         if progress is not None:
             progress(t_now)
         t_prev = t_now
-        if hit:
-            message = f"{contact.describe()} at t = {contact_time:.6g}"
+        if hit or t_now >= t_end:
             break
-        if t_now >= t_end:
-            break
-    if success and contact is None:
-        message = "reached t_end"
     t, ys = rec.arrays()
-    nfev = calls[0]  # CVODE's own nfev leaves out the RHS calls of the Jv quotients
-    if linear == "krylov":
-        njev = store.get("nje", 0)
+    return {
+        "t": t,
+        "y": ys,
+        "steps_t": np.asarray(steps_t) if keep_steps else None,
+        "steps_y": np.asarray(steps_y) if keep_steps else None,
+        "success": success,
+        "message": message,
+        "hit": hit,
+        "steps": steps,
+    }
+
+
+def _output(run: dict, model: Kernels, nfev: int, njev: int):
+    from uavland.integrate import IntegrationOutput, contact_from_kernels
+
     dense = None
-    if sample_steps and step_nodes:
-        dense = StepPolynomials(np.asarray(step_t), np.asarray(step_nodes))
-    elif keep_steps:
-        dense = _dense_output(model, np.asarray(step_t), np.asarray(step_y))
+    if run["steps_t"] is not None and run["steps_t"].size >= 2:
+        dense = StepLagrange(run["steps_t"], run["steps_y"])
+    contact = contact_time = None
+    message = run["message"]
+    t, y = run["t"], run["y"]
+    if run["hit"]:
+        t_hit, x_hit = float(t[-1]), y[-1]
+        if dense is not None:  # exactly touching gives L = inf: report the last ulp before
+            for _ in range(8):
+                if model.min_gap(x_hit) != 0.0:
+                    break
+                t_hit = float(np.nextafter(t_hit, -np.inf))
+                x_hit = dense(t_hit)
+            t, y = t.copy(), y.copy()
+            t[-1], y[-1] = t_hit, x_hit
+            if run["steps_t"] is not None:
+                run["steps_t"][-1], run["steps_y"][-1] = t_hit, x_hit
+        contact, contact_time = contact_from_kernels(model, x_hit), t_hit
+        message = f"{contact.describe()} at t = {contact_time:.6g}"
+    elif run["success"]:
+        message = "reached t_end"
     return IntegrationOutput(
         t=t,
-        y=ys,
+        y=y,
         interpolants=[],
-        step_times=np.asarray(step_t),
-        success=success,
+        step_times=np.asarray(run["steps_t"] if run["steps_t"] is not None else t),
+        success=run["success"],
         message=message,
         contact=contact,
         contact_time=contact_time,
-        steps=steps,
+        steps=run["steps"],
         nfev=nfev,
         njev=njev,
         nlu=0,
         dense=dense,
     )
-
-
-def _dense_output(model: Kernels, t: np.ndarray, y: np.ndarray) -> HermiteDense | None:
-    if t.size < 2:
-        return None
-    yp = np.stack([model.rhs(row) for row in y])
-    ypp = None
-    if model.n <= DENSE_OUTPUT_QUINTIC_MAX_N:
-        ypp = np.stack([model.jacobian(row) @ d for row, d in zip(y, yp, strict=True)])
-    return HermiteDense(t, y, yp, ypp)

@@ -61,6 +61,7 @@ BREAKDOWN_KEYS = (
 # error_model="numpy": 1 / 0 gives inf (as numpy) instead of raising, e.g. at a contact.
 # The collision root function is min(gap, EVENT_GAP_CAP) (metres): see Kernels.event_gap.
 EVENT_GAP_CAP = 1.0
+EVENT_SKIN = 10.0  # metres of Verlet skin for the event's pair list
 
 _jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
@@ -902,6 +903,7 @@ class Kernels:
             c(p.zeta, dtype=float),
             c(p.psi, dtype=float),
         )
+        self._small_pairs = None
         self._max_reach = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
         R = self.interaction_radius
         if R is None:
@@ -921,7 +923,7 @@ class Kernels:
             self._all = None
         self._skin = 0.25 * (R or 0.0)
         self._list = None
-        self._list_pos = None
+        self._verlet_lists: dict = {}
         self.list_builds = 0
 
     def _with_gains(self, idx: np.ndarray):
@@ -947,19 +949,32 @@ class Kernels:
         """
         if self._all is not None:
             return self._all
+        idx, fresh = self._verlet(x, "cut", self.interaction_radius, self._skin)
+        if fresh or self._list is None:
+            self._list = self._with_gains(idx)
+        return self._list
+
+    def _verlet(self, x: np.ndarray, key: str, radius: float, skin: float):
+        """(pairs (K, 2) whose UAVs or platforms may be closer than radius at x, rebuilt?).
+
+        The list holds the pairs closer than radius + skin where it was built and is kept
+        until some body has moved skin / 2 from there: until then no pair outside it can
+        have come within radius.
+        """
         blocks = np.asarray(x, dtype=float).reshape(self.n, 4, 3)
         pos = blocks[:, [0, 2]]
-        if self._list is not None:
-            moved = np.max(np.sum((pos - self._list_pos) ** 2, axis=-1))
-            if moved < (0.5 * self._skin) ** 2:
-                return self._list
-        reach = self.interaction_radius + self._skin
+        held = self._verlet_lists.get(key)
+        if held is not None:
+            moved = np.max(np.sum((pos - held[1]) ** 2, axis=-1))
+            if moved < (0.5 * skin) ** 2:
+                return held[0], False
+        reach = radius + skin
         uav = neighbour_pairs(blocks[:, 0], reach)
         plat = neighbour_pairs(blocks[:, 2], reach)
-        self._list = self._with_gains(_union_pairs(uav, plat, self.n))
-        self._list_pos = pos.copy()
+        idx = _union_pairs(uav, plat, self.n)
+        self._verlet_lists[key] = (idx, pos.copy())
         self.list_builds += 1
-        return self._list
+        return idx, True
 
     def force(self, x: np.ndarray) -> np.ndarray:
         """The law's f, shape (2 n, 3)."""
@@ -973,6 +988,33 @@ class Kernels:
             out = np.empty_like(x)
         _rhs_into(x, out, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
         return out
+
+    def bound(self):
+        """(rhs(x, out), jacobian(x, J), event_gap(x)) with every constant argument bound.
+
+        The same as :meth:`rhs`, :meth:`jacobian`, :meth:`event_gap`, minus the per-call Python
+        work (argument checks, the pair list) where the pair list is constant (no cut, and
+        n <= 64 for the event): solvers call these thousands of times.
+        """
+        if self._all is None or self.n > 64:
+            return self.rhs, self.jacobian, self.event_gap
+        head = (self.n, self.code, self.delta)
+        rest = (*self._args, self._all, self.cut)
+        gap_args = (self.n, *self._gap_args(), _all_pairs(self.n))
+        rhs_into, jac_into, min_gap, cap = _rhs_into, _dense_jac_into, _min_gap, EVENT_GAP_CAP
+
+        def rhs(x, out):
+            rhs_into(x, out, *head, *rest)
+            return out
+
+        def jacobian(x, out):
+            jac_into(x, out, *head, *rest)
+            return out
+
+        def event_gap(x):
+            return min(min_gap(x, *gap_args), cap)
+
+        return rhs, jacobian, event_gap
 
     def breakdown(self, x: np.ndarray) -> dict[str, float]:
         """L split into the parts of ``BREAKDOWN_KEYS`` (as potentials.lyapunov_breakdown)."""
@@ -1013,16 +1055,18 @@ class Kernels:
         """min(smallest surface gap, EVENT_GAP_CAP): the solvers' collision root function.
 
         Equal to :meth:`min_gap` wherever that is below the cap, so it has the same zero
-        crossings, but it needs only the pairs of bodies closer than contact + cap, which a
-        cell list finds in O(n); capping keeps it continuous as pairs enter and leave.
+        crossings, but it needs only the pairs of bodies closer than contact + cap: a Verlet
+        list (cell list, EVENT_SKIN) for n > 64; capping keeps it continuous as pairs enter
+        and leave the list.
         """
         x = np.asarray(x, dtype=float)
-        blocks = x.reshape(self.n, 4, 3)
-        reach = self._max_reach + EVENT_GAP_CAP
-        idx = np.concatenate(
-            [neighbour_pairs(blocks[:, 0], reach), neighbour_pairs(blocks[:, 2], reach)]
-        )
-        return min(float(_min_gap(x, self.n, *self._gap_args(), idx)), EVENT_GAP_CAP)
+        if self.n <= 64:  # all pairs are cheaper than building a cell list
+            if self._small_pairs is None:
+                self._small_pairs = _all_pairs(self.n)
+            idx = self._small_pairs
+        else:
+            idx = self._verlet(x, "event", self._max_reach + EVENT_GAP_CAP, EVENT_SKIN)[0]
+        return min(_min_gap(x, self.n, *self._gap_args(), idx), EVENT_GAP_CAP)
 
     def gaps(self, x: np.ndarray) -> np.ndarray:
         """Smallest gap of each clearance kind, (6,), order of metrics.CLEARANCE_KINDS."""
