@@ -64,7 +64,9 @@ def test_run_writes_every_file(single_run):
 def test_run_prints_a_readable_summary(single_run):
     out, proc = single_run
     lines = proc.stdout.splitlines()
-    assert lines[0].startswith("single: max_time at t = 60 s (law exact, rtol 1e-08, atol 1e-10;")
+    assert lines[0].startswith(
+        "single: max_time, run ended at t = 60 s (law exact, rtol 1e-08, atol 1e-10;"
+    )
     assert any(line.startswith("  pair 0: not landed; landing error") for line in lines)
     assert any(line.startswith("  min clearance: uav_wall ") for line in lines)
     assert any(line.startswith("  L(0) = 89597.1 -> L(end) = ") for line in lines)
@@ -304,7 +306,17 @@ def test_interrupt_inside_the_run_leaves_nothing(tmp_path, monkeypatch, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_sigint_leaves_no_folder(tmp_path):
+@pytest.fixture(scope="module")
+def warm_kernels():
+    """Compile (and cache on disk) the numba kernels before timing-sensitive subprocess tests.
+
+    A cold first run spends seconds in LLVM; a SIGINT landing inside numba's compiler callback
+    is swallowed there, and the bar's timing would measure the compiler, not the run.
+    """
+    uavland.simulate(scenarios.get("ring-8"), t_end=1.0, rtol=1e-12, atol=1e-13)
+
+
+def test_sigint_leaves_no_folder(tmp_path, warm_kernels):
     """A real Ctrl-C (SIGINT) to a real process while it integrates."""
     out = tmp_path / "r"
     proc = subprocess.Popen(
@@ -328,7 +340,7 @@ def test_sigint_leaves_no_folder(tmp_path):
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="needs a POSIX pseudo-terminal (pty)")
-def test_progress_bar_on_a_terminal(tmp_path):
+def test_progress_bar_on_a_terminal(tmp_path, warm_kernels):
     """With stderr on a terminal and a run over ~1 s, tqdm draws simulated time vs t_end."""
     import pty
 
@@ -338,7 +350,8 @@ def test_progress_bar_on_a_terminal(tmp_path):
         [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--out", str(out), *FAST],
         stdout=subprocess.PIPE,
         stderr=slave,
-        env=dict(os.environ, COLUMNS="100"),
+        # The bar appears only after ~1 s; this run may be faster than that, so no delay.
+        env=dict(os.environ, COLUMNS="100", UAVLAND_PROGRESS_DELAY="0"),
     )
     os.close(slave)
     chunks = []

@@ -387,7 +387,8 @@ def _progress(t_end: float, enabled: bool) -> Iterator[Callable[[float], None] |
         unit_scale=False,
         desc="simulated",
         file=sys.stderr,
-        delay=1.0,
+        # Shown only for runs over about a second; UAVLAND_PROGRESS_DELAY overrides (tests).
+        delay=float(os.environ.get("UAVLAND_PROGRESS_DELAY", "1.0")),
         # tqdm draws nothing on a terminal that reports a 0 x 0 size (some ptys, CI);
         # shutil falls back to $COLUMNS/$LINES and then to 80 x 24.
         ncols=min(shutil.get_terminal_size().columns, 120),
@@ -424,7 +425,7 @@ def _fmt(value: float | None, unit: str = "", spec: str = ".4g") -> str:
 def _summary_lines(result, out: Path, wall: float) -> list[str]:
     m = result.metrics
     lines = [
-        f"{result.scenario.name}: {result.status.value} at t = {result.t_final:.6g} s "
+        f"{result.scenario.name}: {result.status.value}, run ended at t = {result.t_final:.6g} s "
         f"(law {result.law}, rtol {result.rtol:g}, atol {result.atol:g}; "
         f"{m.steps} steps, {wall:.1f} s)",
     ]
