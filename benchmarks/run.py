@@ -81,6 +81,7 @@ def run_case(name: str, repeat: int) -> dict:
             wall = time.perf_counter() - t0
             rec = {
                 "wall_s": wall,
+                "integrate_s": wall,
                 "steps": int(sol.t.size - 1),
                 "nfev": int(sol.nfev),
                 "njev": int(sol.njev),
@@ -90,6 +91,15 @@ def run_case(name: str, repeat: int) -> dict:
         else:
             wall, r = _timed(lambda: uavland.simulate(paper, solver=arg), repeat)
             rec = _result_record(r, wall)
+            # the integration alone (what the baseline does): events and dense output included,
+            # the per-sample diagnostics and metrics of simulate() left out
+            from uavland.integrate import integrate
+            from uavland.model.control import get_law
+
+            x0, law = paper.initial_state(), get_law("exact")
+            rec["integrate_s"] = _timed(
+                lambda: integrate(x0, paper.params, law, 2200.0, solver=arg), repeat
+            )[0]
             rec["states"] = {str(t): _state(r, t).tolist() for t in TABLE1_TIMES}
             rec["landing_times"] = [p.landing_time for p in r.metrics.pairs]
         rec.update(scenario="table1 (n=2, q=2)", backend=arg, n=2)
@@ -188,6 +198,7 @@ def _agreement(records: list[dict]) -> None:
         if not r.get("case", "").startswith("table1:") or "states" not in r:
             continue
         r["ratio_to_baseline"] = base["wall_s"] / r["wall_s"]
+        r["integrate_ratio_to_baseline"] = base["wall_s"] / r["integrate_s"]
         worst = 0.0
         for t, xb in base["states"].items():
             xb, xc = np.asarray(xb), np.asarray(r["states"][t])
@@ -197,7 +208,7 @@ def _agreement(records: list[dict]) -> None:
 
 def _print_table(records: list[dict]) -> None:
     head = f"{'scenario':38} {'back-end':14} {'wall s':>9} {'steps':>7} {'RHS':>7} {'Jac':>5}"
-    head += f" {'peak MB':>8} {'x base':>8} {'rel diff':>9}"
+    head += f" {'peak MB':>8} {'x base':>8} {'int s':>8} {'x base':>7} {'rel diff':>9}"
     print(head)
     print("-" * len(head))
     for r in records:
@@ -206,11 +217,15 @@ def _print_table(records: list[dict]) -> None:
             continue
         ratio = r.get("ratio_to_baseline")
         diff = r.get("max_rel_diff_to_baseline")
+        integ = r.get("integrate_s")
+        iratio = r.get("integrate_ratio_to_baseline")
         print(
             f"{r['scenario'][:38]:38} {str(r.get('backend'))[:14]:14} {r['wall_s']:9.4f}"
             f" {r['steps']:7d} {r['nfev']:7d} {r['njev']:5d} {r['peak_rss_mb']:8.0f}"
-            f" {'' if ratio is None else f'{ratio:8.0f}x'}"
-            f" {'' if diff is None else f'{diff:9.1e}'}"
+            f" {'' if ratio is None else f'{ratio:7.0f}x':>8}"
+            f" {'' if integ is None else f'{integ:8.4f}':>8}"
+            f" {'' if iratio is None else f'{iratio:6.0f}x':>7}"
+            f" {'' if diff is None else f'{diff:9.1e}':>9}"
         )
 
 

@@ -50,9 +50,9 @@ __all__ = [
 SCIPY_SOLVERS = {"radau": Radau, "bdf": BDF, "lsoda": LSODA, "bdf-sparse": BDF}
 SOLVERS = ("cvode", "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda", "bdf-sparse")
 
-# "cvode" switches from the dense direct solver to GMRES at this many pairs (measured:
-# benchmarks/results.json, "crossover" rows; docs/performance.md).
-KRYLOV_MIN_N = 40
+# "cvode" switches from the dense direct solver to GMRES at this many pairs (measured, n = 10:
+# dense 38 ms vs Krylov 48 ms; n = 20: 90 vs 62 ms; "crossover" rows of benchmarks/results.json).
+KRYLOV_MIN_N = 16
 
 # Interior points of each step at which gaps are checked (fractions of the step).
 _INTERIOR_CHECKS = (0.25, 0.5, 0.75)
