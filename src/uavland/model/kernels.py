@@ -169,6 +169,20 @@ def _all_pairs(m):
 
 
 @_jit
+def _max_move2(x, ref):
+    """Largest squared displacement of any UAV or platform centre between states x and ref."""
+    worst = 0.0
+    for i in range(x.shape[0] // 12):
+        for off in (0, 6):
+            d2 = 0.0
+            for a in range(3):
+                t = x[12 * i + off + a] - ref[12 * i + off + a]
+                d2 += t * t
+            worst = max(worst, d2)
+    return worst
+
+
+@_jit
 def _union_pairs(a, b, n):
     """Sorted unique rows of the two (K, 2) pair lists a, b (i < j < n)."""
     keys = np.empty(a.shape[0] + b.shape[0], dtype=np.int64)
@@ -961,18 +975,16 @@ class Kernels:
         until some body has moved skin / 2 from there: until then no pair outside it can
         have come within radius.
         """
-        blocks = np.asarray(x, dtype=float).reshape(self.n, 4, 3)
-        pos = blocks[:, [0, 2]]
+        x = np.asarray(x, dtype=float)
         held = self._verlet_lists.get(key)
-        if held is not None:
-            moved = np.max(np.sum((pos - held[1]) ** 2, axis=-1))
-            if moved < (0.5 * skin) ** 2:
-                return held[0], False
+        if held is not None and _max_move2(x, held[1]) < (0.5 * skin) ** 2:
+            return held[0], False
+        blocks = x.reshape(self.n, 4, 3)
         reach = radius + skin
         uav = neighbour_pairs(blocks[:, 0], reach)
         plat = neighbour_pairs(blocks[:, 2], reach)
         idx = _union_pairs(uav, plat, self.n)
-        self._verlet_lists[key] = (idx, pos.copy())
+        self._verlet_lists[key] = (idx, x.copy())
         self.list_builds += 1
         return idx, True
 
