@@ -62,6 +62,7 @@ def _result_record(result, wall: float) -> dict:
         "lyapunov_initial": float(L[0]),
         "lyapunov_final": float(L[-1]),
         "lyapunov_max_rise": float(np.max(np.diff(L))) if L.size > 1 else 0.0,
+        "lyapunov_max_rise_rel": float(np.max(np.diff(L)) / L[0]) if L.size > 1 else 0.0,
         "samples": int(result.t.size),
     }
 
@@ -130,6 +131,9 @@ def run_case(name: str, repeat: int) -> dict:
                 interaction_radius=radius,
             )
 
+        if radius is not None:  # compile/load the cut kernels on a small problem first
+            small = uavland.scenarios.random(50, 20, seed=1)
+            uavland.simulate(small, t_end=1.0, rtol=1e-6, atol=1e-8, interaction_radius=radius)
         wall, r = _timed(go, repeat) if n <= 200 else _timed_once(go)
         rec = _result_record(r, wall)
         rec.update(
