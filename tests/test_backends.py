@@ -207,3 +207,16 @@ def test_interaction_radius_run_keeps_l_decreasing():
     np.testing.assert_allclose(r.lyapunov_rate, r.dissipation, rtol=1e-9, atol=1e-9 * L[0])
     ref = uavland.simulate(sc, t_end=60.0, rtol=1e-7, atol=1e-9)
     assert abs(ref.lyapunov[0] - L[0]) > 1e-3 * L[0]  # the cut is a different model
+
+
+def test_user_law_without_kernel_runs_on_radau_by_default(paper):
+    class Scaled(uavland.model.control.ExactGradientLaw):
+        name = "scaled-test"
+
+        def force(self, x, params):
+            return 1.0 * super().force(x, params)
+
+    r = uavland.simulate(paper, law=Scaled(), t_end=5.0)
+    assert r.stats.solver == "radau" and r.status.ok
+    with pytest.raises(ValueError, match="no compiled kernel"):
+        uavland.simulate(paper, law=Scaled(), t_end=5.0, solver="cvode-dense")

@@ -177,6 +177,10 @@ def integrate(
     if max_points is not None and int(max_points) < 2:
         raise ValueError(f"max_points: must be at least 2, got {max_points}")
     model = compiled_model(params, law, interaction_radius)
+    if solver == "cvode" and model is None:
+        # A user-defined law has no compiled kernel: the default runs it on scipy's Radau with
+        # the law's own force_jacobian (Result.stats.solver says "radau").
+        solver = "radau"
     if solver.startswith("cvode"):
         if model is None:
             raise ValueError(f"solver {solver!r}: law {law.name!r} has no compiled kernel")
@@ -185,7 +189,7 @@ def integrate(
         linear = {"cvode-dense": "dense", "cvode-krylov": "krylov"}.get(solver)
         if linear is None:
             linear = "dense" if params.n < KRYLOV_MIN_N else "krylov"
-        return integrate_cvode(
+        out = integrate_cvode(
             x0,
             model,
             t_end,
@@ -196,9 +200,12 @@ def integrate(
             max_points=max_points,
             progress=progress,
         )
-    return _integrate_scipy(
-        x0, params, law, t_end, solver, rtol, atol, t_eval, progress, max_points, model
-    )
+    else:
+        out = _integrate_scipy(
+            x0, params, law, t_end, solver, rtol, atol, t_eval, progress, max_points, model
+        )
+    out.stats["solver"] = solver  # the back-end that ran
+    return out
 
 
 def compiled_model(params: Params, law: ControlLaw, interaction_radius: float | None = None):

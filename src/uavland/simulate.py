@@ -48,7 +48,8 @@ def simulate(
         GMRES with a per-pair block preconditioner for n >= integrate.KRYLOV_MIN_N),
         "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda" (scipy.integrate) or
         "bdf-sparse"; always with an analytic Jacobian (see :mod:`uavland.integrate` and
-        docs/performance.md).
+        docs/performance.md). A law without a compiled kernel (a user-defined one) runs on
+        "radau" when the default "cvode" is asked for; ``Result.stats.solver`` says which ran.
     landing: tolerances of the landing test (:class:`uavland.metrics.LandingCriteria`).
     progress: called with the simulated time after every accepted step.
     throw: raise :class:`uavland.result.SimulationFailed` unless the run reached t_end.
@@ -106,7 +107,7 @@ def simulate(
         clearance=diag.clearance,
         status=Status.MAX_TIME,
         message=out.message,
-        stats=SolverStats(solver, out.steps, out.nfev, out.njev, out.nlu),
+        stats=SolverStats(out.stats.get("solver", solver), out.steps, out.nfev, out.njev, out.nlu),
         landing=landing,
         contact=out.contact,
         contact_time=out.contact_time,
