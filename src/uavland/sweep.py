@@ -13,8 +13,10 @@ comes back, never its trajectory, so memory does not grow with the horizon.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
+import math
 import os
 import re
 import tempfile
@@ -130,12 +132,15 @@ def summary_row(result, values: Iterable[tuple[str, Any]] = (), wall_s: float = 
     return row
 
 
-def _simulate_row(sweep_run: SweepRun, options: dict) -> dict:
+def _simulate_rows(batch: list[SweepRun], options: dict) -> list[dict]:
     from uavland.simulate import simulate
 
-    start = time.perf_counter()
-    result = simulate(sweep_run.scenario, **options)
-    return summary_row(result, sweep_run.values, time.perf_counter() - start)
+    rows = []
+    for sweep_run in batch:
+        start = time.perf_counter()
+        result = simulate(sweep_run.scenario, **options)
+        rows.append(summary_row(result, sweep_run.values, time.perf_counter() - start))
+    return rows
 
 
 class SweepTable(list):
@@ -191,6 +196,7 @@ def run(
     *,
     scheduler: Any = "processes",
     num_workers: int | None = None,
+    batch_size: int | None = None,
     progress: bool = False,
     **simulate_options: Any,
 ) -> SweepTable:
@@ -198,19 +204,35 @@ def run(
 
     ``simulate_options`` go to :func:`uavland.simulate` (law, t_end, rtol, atol, solver,
     landing ...). ``scheduler``: "processes", "threads", "synchronous", or a
-    ``dask.distributed.Client``. ``progress`` shows Dask's progress bar (local schedulers).
+    ``dask.distributed.Client``. Runs go to the workers in batches of ``batch_size`` (default:
+    about four batches per worker). ``progress`` shows Dask's progress bar (local schedulers).
     """
     import dask
 
     items = [r if isinstance(r, SweepRun) else SweepRun(r) for r in runs]
     simulate_options.pop("progress", None)
     simulate_options.pop("throw", None)
-    tasks = [dask.delayed(_simulate_row)(item, simulate_options) for item in items]
-    if not tasks:
+    if not items:
         return SweepTable()
+    # A run takes ~0.1 s, about what a task costs a process pool to ship: batch the runs,
+    # a few batches per worker so the load still evens out.
+    workers = num_workers or os.cpu_count() or 1
+    size = batch_size or max(1, math.ceil(len(items) / (4 * workers)))
+    batches = [items[k : k + size] for k in range(0, len(items), size)]
+    tasks = [dask.delayed(_simulate_rows)(batch, simulate_options) for batch in batches]
     if hasattr(scheduler, "compute") and hasattr(scheduler, "gather"):  # distributed Client
-        rows = scheduler.gather(scheduler.compute(tasks))
-        return SweepTable(rows)
+        results = scheduler.gather(scheduler.compute(tasks))
+    else:
+        kwargs = {"scheduler": scheduler}
+        if num_workers is not None:
+            kwargs["num_workers"] = num_workers
+        with contextlib.ExitStack() as stack:
+            if progress:
+                from dask.diagnostics import ProgressBar
+
+                stack.enter_context(ProgressBar())
+            results = dask.compute(*tasks, **kwargs)
+    return SweepTable(row for rows in results for row in rows)
     kwargs = {"scheduler": scheduler}
     if num_workers is not None:
         kwargs["num_workers"] = num_workers
