@@ -55,6 +55,7 @@ def simulate(
     throw: raise :class:`uavland.result.SimulationFailed` unless the run reached t_end.
     max_points: keep at most this many samples (every accepted step, evenly thinned as the
         run goes); ``Result.at`` then interpolates between the kept samples (cubic Hermite).
+        Use it for large n: each stored sample costs an O(n^2) diagnostics evaluation.
     interaction_radius: metres; pairs of bodies farther apart than this feel no mutual
         repulsion (cut smoothed so L stays C^2; a departure from the paper, see
         docs/performance.md). None (default) is the paper: all pairs interact.

@@ -54,7 +54,7 @@ class HermiteDense:
 
 
 class Recorder:
-    """Collects the samples a run keeps.
+    """Collects the samples a run keeps (it keeps the arrays it is given: pass fresh ones).
 
     t_eval None: every accepted step, thinned to at most ``max_points`` samples (when full,
     every second stored sample is dropped and the stride doubles, so the kept steps stay
@@ -94,14 +94,14 @@ class Recorder:
                 self.ys.extend(np.atleast_2d(interpolate(take)))
             if stopped and (not self.ts or self.ts[-1] < t_new):
                 self.ts.append(t_new)
-                self.ys.append(np.array(y_new, dtype=float))
+                self.ys.append(np.asarray(y_new, dtype=float))
             return
         self.count += 1
         if self.max_points is None:
             self.ts.append(t_new)
-            self.ys.append(np.array(y_new, dtype=float))
+            self.ys.append(np.asarray(y_new, dtype=float))
             return
-        self._pending = (t_new, np.array(y_new, dtype=float))
+        self._pending = (t_new, np.asarray(y_new, dtype=float))
         if self.count % self.stride == 0:
             self.ts.append(t_new)
             self.ys.append(self._pending[1])
