@@ -1,47 +1,10 @@
-"""Dense output rebuilt from samples of a solver's own interpolant inside every step."""
+"""Dense output rebuilt from a solver's accepted steps."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["StepPolynomials", "STEP_NODES"]
-
-# Where each step [t0, t1] is sampled (fractions): Chebyshev-Lobatto points of degree 5, so a
-# CVODE interpolant (a polynomial of degree q <= 5 on its last step) is reproduced exactly.
-STEP_NODES = 0.5 - 0.5 * np.cos(np.pi * np.arange(6) / 5)
-
-
-class StepPolynomials:
-    """Piecewise polynomial, one per step, through values at ``STEP_NODES`` of each step.
-
-    t: (S + 1,) step boundaries; values: (S, 6, m) the state at the nodes of each step.
-    ``__call__(t)``: scalar t -> (m,), array t (k,) -> (m, k), like scipy's OdeSolution.
-    """
-
-    def __init__(self, t: np.ndarray, values: np.ndarray):
-        self.t = np.asarray(t, dtype=float)
-        self.values = values
-        x = STEP_NODES
-        w = np.array([1.0 / np.prod([x[j] - x[k] for k in range(6) if k != j]) for j in range(6)])
-        self._w = w
-
-    def _one(self, tq: float) -> np.ndarray:
-        t = self.t
-        k = int(np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2))
-        h = t[k + 1] - t[k]
-        s = (tq - t[k]) / h if h > 0 else 0.0
-        diff = s - STEP_NODES
-        exact = np.nonzero(diff == 0.0)[0]
-        if exact.size:
-            return self.values[k, exact[0]].copy()
-        c = self._w / diff
-        return (c @ self.values[k]) / c.sum()
-
-    def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        if t.ndim == 0:
-            return self._one(float(t))
-        return np.stack([self._one(float(tq)) for tq in t], axis=1)
+__all__ = ["StepLagrange"]
 
 
 class StepLagrange:
