@@ -164,7 +164,7 @@ class Metrics:
 
 def _landing_margin(result, i: int, t: float) -> float:
     """<= 0 where pair i meets both landing tolerances at time t (dense output)."""
-    s = result.at(t)
+    s = unpack(result.state_at(t))
     point = landing_point(s.platform_pos, result.scenario.params)[i]
     err = np.linalg.norm(s.uav_pos[i] - point) / result.landing.position_tol
     speed = np.linalg.norm(s.uav_vel[i] - s.platform_vel[i]) / result.landing.speed_tol

@@ -180,22 +180,36 @@ class Result:
     # -- state at any time ------------------------------------------------------------
     def _interpolant(self):
         if self._dense is None:
-            # After load() there is no solver dense output: a cubic Hermite spline through the
-            # stored samples with the closed-loop xdot as derivative (third-order accurate).
-            params, law = self.scenario.params, get_law(self.law)
-            xdot = np.array([closed_loop_rhs(x, params, law) for x in self.y])
-            self._dense = CubicHermiteSpline(self.t, self.y, xdot, axis=0)
+            self._dense = self._rebuilt_interpolant()
         return self._dense
 
-    def at(self, t: float) -> Snapshot:
-        """The state at time t in [0, t_final], from the solver's dense output."""
+    def _rebuilt_interpolant(self):
+        """Dense output for a loaded Result (the solver's own is not saved)."""
+        if self.stats.solver.startswith("cvode") and self.t.size == self.stats.steps + 1:
+            # Every accepted step is stored: the same degree-5 polynomial through the steps
+            # that the CVODE back-end itself uses (backends/_steppoly.py), so at() is unchanged.
+            from uavland.backends._steppoly import StepLagrange
+
+            return StepLagrange(self.t, self.y)
+        # Otherwise a cubic Hermite spline through the samples with the closed-loop xdot as
+        # derivative (third-order accurate).
+        params, law = self.scenario.params, get_law(self.law)
+        xdot = np.array([closed_loop_rhs(x, params, law) for x in self.y])
+        return CubicHermiteSpline(self.t, self.y, xdot, axis=0)
+
+    def state_at(self, t: float) -> np.ndarray:
+        """The packed state vector (12 n,) at time t in [0, t_final] (dense output)."""
         t = float(t)
         if not (self.t[0] <= t <= self.t[-1]):
             raise ValueError(f"t = {t} is outside the run [0, {self.t[-1]:.6g}]")
-        x = np.asarray(self._interpolant()(t), dtype=float).reshape(-1)
+        return np.asarray(self._interpolant()(t), dtype=float).reshape(-1)
+
+    def at(self, t: float) -> Snapshot:
+        """The state at time t in [0, t_final], from the solver's dense output."""
+        x = self.state_at(t)
         s = unpack(x)
         return Snapshot(
-            t,
+            float(t),
             s.uav_pos.copy(),
             s.uav_vel.copy(),
             s.platform_pos.copy(),
