@@ -34,6 +34,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from uavland.atomic import atomic_write
 from uavland.scenario import Scenario, ScenarioError
 
 __all__ = [
@@ -389,16 +390,7 @@ def scenario_sha256(scenario: Scenario) -> str:
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda fh: fh.write(text), binary=False)
 
 
 def save_scenario(scenario: Scenario, path: str | os.PathLike) -> Path:

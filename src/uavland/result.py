@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import asdict, dataclass
 from enum import Enum
 from functools import cached_property
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from uavland.atomic import atomic_path
 from uavland.integrate import Contact
 from uavland.metrics import (
     CLEARANCE_KINDS,
@@ -35,12 +35,6 @@ from uavland.scenario import Scenario
 __all__ = ["Status", "Snapshot", "SolverStats", "Result", "SimulationFailed"]
 
 FORMAT_VERSION = 1
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 class Status(str, Enum):
@@ -256,15 +250,8 @@ class Result:
         }
         arrays.update({f"breakdown.{k}": v for k, v in self.breakdown.items()})
         arrays.update({f"clearance.{k}": v for k, v in self.clearance.items()})
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, meta=np.array(json.dumps(self._meta())), **arrays)
-            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; keep the usual mode
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, meta=np.array(json.dumps(self._meta())), **arrays)
         return path
 
     @classmethod

@@ -19,13 +19,13 @@ import itertools
 import math
 import os
 import re
-import tempfile
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uavland.atomic import atomic_path, atomic_write
 from uavland.io import InputError, scenario_from_data
 from uavland.scenario import Scenario
 
@@ -155,18 +155,13 @@ class SweepTable(list):
 
     def to_csv(self, path: str | os.PathLike) -> Path:
         """Write the rows as CSV, atomically."""
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                writer = csv.DictWriter(fh, fieldnames=self.columns)
-                writer.writeheader()
-                writer.writerows(self)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+
+        def write(fh) -> None:
+            writer = csv.DictWriter(fh, fieldnames=self.columns)
+            writer.writeheader()
+            writer.writerows(self)
+
+        return atomic_write(path, write, binary=False)
 
     def to_arrow(self):
         """The rows as a ``pyarrow.Table``."""
@@ -179,16 +174,9 @@ class SweepTable(list):
         """Write the rows as Parquet, atomically."""
         import pyarrow.parquet as pq
 
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
-        os.close(fd)
-        try:
+        with atomic_path(path) as tmp:
             pq.write_table(self.to_arrow(), tmp)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return Path(path)
 
 
 def run(

@@ -5,14 +5,11 @@ Everything here consumes the stored arrays of a :class:`uavland.Result`; nothing
 
 from __future__ import annotations
 
-import os
-import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from pathlib import Path
-from typing import IO, Any
+from collections.abc import Iterator
 
 import numpy as np
+
+from uavland.atomic import atomic_path, atomic_write
 
 __all__ = [
     "CLEARANCE_LABELS",
@@ -99,38 +96,6 @@ def unit_sphere(n_lat: int = 12, n_lon: int = 24) -> tuple[np.ndarray, np.ndarra
     y = np.outer(np.sin(lat), np.sin(lon))
     z = np.outer(np.cos(lat), np.ones_like(lon))
     return x, y, z
-
-
-@contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temp path beside ``path`` (same suffix); rename it onto ``path`` on success.
-
-    A reader never sees a half-written file; on any error the temp file is removed.
-    """
-    path = Path(path)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def atomic_write(path: Path, write: Callable[[IO[Any]], None], *, binary: bool = True) -> Path:
-    """Call ``write(fh)`` on a temp file beside ``path``, then rename it onto ``path``."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        if binary:
-            with open(tmp, "wb") as fh:
-                write(fh)
-        else:
-            with open(tmp, "w", encoding="utf-8") as fh:
-                write(fh)
-    return path
 
 
 def frame_times(
