@@ -32,6 +32,7 @@ import numpy as np
 from scipy.integrate import BDF, LSODA, Radau
 from scipy.optimize import brentq
 
+from uavland.metrics import CLEARANCE_KINDS
 from uavland.model import potentials as pt
 from uavland.model.control import ControlLaw, closed_loop_rhs
 from uavland.model.jacobian import closed_loop_jacobian
@@ -100,21 +101,11 @@ def find_contact(x: np.ndarray, params: Params) -> Contact:
     return Contact(other_kind, f"{body_kind} {i}", f"{other_kind} {j}", value)
 
 
-_KIND_OF = (
-    "uav_wall",
-    "uav_obstacle",
-    "uav_uav",
-    "platform_wall",
-    "platform_obstacle",
-    "platform_platform",
-)
-
-
 def contact_from_kernels(model, x: np.ndarray) -> Contact:
     """Name the smallest gap of state x with the compiled model (any n)."""
     gaps, where = model.gaps_where(x)
     k = int(np.argmin(gaps))
-    body_kind, other_kind = _KIND_OF[k].split("_")
+    body_kind, other_kind = CLEARANCE_KINDS[k].split("_")
     i, j = int(where[k, 0]), int(where[k, 1])
     value = float(gaps[k])
     if other_kind == "wall":
