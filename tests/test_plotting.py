@@ -112,7 +112,7 @@ def test_figure1_views_bodies_and_clipped_times(loaded):
     # Legend distinguishes UAV and platform paths of every pair.
     legend = [t.get_text() for t in ax_leg.get_legend().get_texts()]
     for i in range(r.n):
-        assert f"UAV {i + 1} path" in legend and f"platform {i + 1} path" in legend
+        assert f"UAV {i} path" in legend and f"platform {i} path" in legend
 
 
 def test_figure1_draws_bodies_at_true_radii_and_positions(loaded):
@@ -278,8 +278,8 @@ def test_figure1_many_pairs_stays_legible():
         fig.canvas.draw()
     ax_xy, ax_leg = fig.axes[1], fig.axes[3]
     legend = [t.get_text() for t in ax_leg.get_legend().get_texts()]
-    assert "pair 8" in legend and "UAV path" in legend and "UAV 9 path" not in legend
-    assert len(ax_xy.texts) <= 2  # snapshot times beside UAV 1 only
+    assert "pair 7" in legend and "UAV path" in legend and "UAV 8 path" not in legend
+    assert len(ax_xy.texts) <= 2  # snapshot times beside UAV 0 only
     for ax in fig.axes[1:3]:
         bbox = ax.get_position()
         assert bbox.width > 0.25 and bbox.height > 0.25  # the views were not squeezed

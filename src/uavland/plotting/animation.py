@@ -137,9 +137,9 @@ class SceneAnimator:
         handles = []
         for i in range(r.n):
             c = pair_colour(i)
-            handles.append(mpl.lines.Line2D([], [], color=c, lw=1.6, label=f"UAV {i + 1}"))
+            handles.append(mpl.lines.Line2D([], [], color=c, lw=1.6, label=f"UAV {i}"))
             handles.append(
-                mpl.lines.Line2D([], [], color=c, lw=1.4, ls="--", label=f"platform {i + 1}")
+                mpl.lines.Line2D([], [], color=c, lw=1.4, ls="--", label=f"platform {i}")
             )
         fig.legend(
             handles=handles,

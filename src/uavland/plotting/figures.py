@@ -169,16 +169,14 @@ class ResultPlotter:
         if r.n <= _FEW_PAIRS:
             for i in range(r.n):
                 c = pair_colour(i)
-                handles.append(Line2D([], [], color=c, lw=1.6, label=f"UAV {i + 1} path"))
-                handles.append(
-                    Line2D([], [], color=c, lw=1.4, ls="--", label=f"platform {i + 1} path")
-                )
+                handles.append(Line2D([], [], color=c, lw=1.6, label=f"UAV {i} path"))
+                handles.append(Line2D([], [], color=c, lw=1.4, ls="--", label=f"platform {i} path"))
         else:  # many pairs: one entry per colour, and the line styles once
             handles.append(Line2D([], [], color="#555555", lw=1.6, label="UAV path"))
             handles.append(Line2D([], [], color="#555555", lw=1.4, ls="--", label="platform path"))
             colours = min(r.n, len(PAIR_COLOURS))
             for i in range(colours):
-                handles.append(Patch(fc=pair_colour(i), label=f"pair {i + 1}"))
+                handles.append(Patch(fc=pair_colour(i), label=f"pair {i}"))
         handles += [
             Line2D(
                 [], [], ls="", marker="o", ms=5, mfc="#555555", mec="k", label="UAV (true size)"
@@ -205,7 +203,7 @@ class ResultPlotter:
         m = r.metrics
         if r.n <= 3:
             landed = "; ".join(
-                f"pair {p.pair + 1}: "
+                f"pair {p.pair}: "
                 + (f"landed at t = {p.landing_time:.0f} s" if p.landed else "not landed")
                 for p in m.pairs
             )
@@ -430,7 +428,7 @@ class ResultPlotter:
             ax = fig.subplots()
             for i in range(r.n):
                 # Past 8 pairs colours repeat and a legend entry per pair would not fit.
-                label = f"pair {i + 1}" if r.n <= len(PAIR_COLOURS) else None
+                label = f"pair {i}" if r.n <= len(PAIR_COLOURS) else None
                 ax.plot(r.t, err[:, i], color=pair_colour(i), lw=1.3, label=label)
             for pm in r.metrics.pairs:
                 if pm.landing_time is not None:

@@ -128,14 +128,14 @@ def scene_figure(result, *, n_frames: int = 121):
         traces.append(
             go.Surface(
                 **_sphere(centre, radius, big_grid),
-                **flat_surface(OBSTACLE_COLOUR, 0.45, f"obstacle {j + 1} (r = {radius:g} m)"),
+                **flat_surface(OBSTACLE_COLOUR, 0.45, f"obstacle {j} (r = {radius:g} m)"),
             )
         )
     for i, (centre, radius) in enumerate(zip(p.target, p.target_radius, strict=True)):
         traces.append(
             go.Surface(
                 **_sphere(centre, radius, body_grid),
-                **flat_surface(TARGET_COLOUR, 0.3, f"target {i + 1} (r = {radius:g} m)"),
+                **flat_surface(TARGET_COLOUR, 0.3, f"target {i} (r = {radius:g} m)"),
             )
         )
     for i in range(n):
@@ -149,7 +149,7 @@ def scene_figure(result, *, n_frames: int = 121):
                     mode="lines",
                     line={"color": c, "width": 2, "dash": dash},
                     opacity=0.35,
-                    name=f"{who} {i + 1} path",
+                    name=f"{who} {i} path",
                     hoverinfo="skip",
                 )
             )
@@ -167,13 +167,13 @@ def scene_figure(result, *, n_frames: int = 121):
             out.append(
                 go.Surface(
                     **_sphere(plat[k, i], p.platform_radius[i], body_grid),
-                    **flat_surface(c, 0.55, f"platform {i + 1}"),
+                    **flat_surface(c, 0.55, f"platform {i}"),
                 )
             )
             out.append(
                 go.Surface(
                     **_sphere(uav[k, i], p.uav_radius[i], body_grid),
-                    **flat_surface(c, 1.0, f"UAV {i + 1}"),
+                    **flat_surface(c, 1.0, f"UAV {i}"),
                 )
             )
             for pos, dash, who in ((uav, "solid", "UAV"), (plat, "dash", "platform")):
@@ -184,13 +184,13 @@ def scene_figure(result, *, n_frames: int = 121):
                         z=_f32(pos[: k + 1, i, 2]),
                         mode="lines",
                         line={"color": c, "width": 5, "dash": dash},
-                        name=f"{who} {i + 1} trail",
+                        name=f"{who} {i} trail",
                         hoverinfo="skip",
                         showlegend=False,
                     )
                 )
         centres = np.concatenate([uav[k], plat[k]], axis=0)
-        labels = [f"UAV {i + 1}" for i in range(n)] + [f"platform {i + 1}" for i in range(n)]
+        labels = [f"UAV {i}" for i in range(n)] + [f"platform {i}" for i in range(n)]
         out.append(
             go.Scatter3d(
                 x=_f32(centres[:, 0]),
@@ -318,7 +318,7 @@ def _summary_html(result) -> str:
         (
             "solver",
             f"{html.escape(result.stats.solver)}: {m.steps} steps, {m.nfev} RHS, "
-            f"{m.njev} Jacobians, {m.nlu} LU; rtol {result.rtol:g}, atol {result.atol:g}",
+            f"{m.njev} Jacobians{_lu_count(result)}; rtol {result.rtol:g}, atol {result.atol:g}",
         ),
         (
             "landing test",
@@ -331,7 +331,7 @@ def _summary_html(result) -> str:
     head = "".join(f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in rows)
     pair_rows = "".join(
         "<tr>"
-        f"<td>{pm.pair + 1}</td>"
+        f"<td>{pm.pair}</td>"
         f"<td>{'yes' if pm.landed else 'no'}</td>"
         f"<td>{_num(pm.landing_time, '.1f', ' s')}</td>"
         f"<td>{_num(pm.final_landing_error, '.3g', ' m')}</td>"
@@ -439,3 +439,10 @@ start and the slow finish both get frames.</p>
 </body>
 </html>
 """
+
+
+def _lu_count(result) -> str:
+    # scikit-sundae does not expose CVODE's factorisation count; say nothing rather than 0.
+    if result.stats.solver.startswith("cvode"):
+        return ""
+    return f", {result.stats.nlu} LU"
