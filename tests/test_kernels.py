@@ -167,3 +167,25 @@ def test_cut_beyond_every_distance_is_the_paper_model(case):
 def test_cut_radius_must_exceed_contact():
     with pytest.raises(ValueError, match="interaction_radius"):
         Kernels(uavland.scenarios.paper().params, "exact", interaction_radius=10.0)
+
+
+@pytest.mark.parametrize("gamma", [1e-4, 1e-2, 1.0, 30.0])
+def test_schur_preconditioner_is_the_block_inverse(cut_case, gamma):
+    """The 6 x 6 Schur-complement solve equals the 12 x 12 block inverse (GMRES's
+    preconditioner) to rounding, and solves (I - gamma J_ii) z = r."""
+    from uavland.model.kernels import (
+        block_apply,
+        block_inverse,
+        block_schur_apply,
+        block_schur_factor,
+    )
+
+    _, x, model = cut_case
+    blocks = model.block_jacobian(x)
+    r = np.random.default_rng(5).normal(size=x.size)
+    z_inv, z_schur = np.empty_like(r), np.empty_like(r)
+    block_apply(block_inverse(blocks, gamma), r, z_inv)
+    block_schur_apply(*block_schur_factor(blocks, gamma), gamma, r, z_schur)
+    assert np.abs(z_schur - z_inv).max() <= 1e-10 * np.abs(z_inv).max()
+    lhs = np.einsum("nab,nb->na", np.eye(12) - gamma * blocks, z_schur.reshape(-1, 12))
+    assert np.abs(lhs - r.reshape(-1, 12)).max() <= 1e-9 * (1.0 + np.abs(r).max())

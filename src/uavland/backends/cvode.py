@@ -6,10 +6,12 @@ Two linear-solver set-ups for the Newton iteration of each implicit step:
   :mod:`uavland.model.kernels` (the fastest choice for small n);
 * ``"cvode-krylov"``: Jacobian-free Newton-Krylov: GMRES with Jacobian-vector products by
   difference quotients of the compiled RHS, preconditioned by the exact per-pair 12 x 12
-  diagonal blocks of the Jacobian, (I - gamma J_ii)^-1. The stiff part of the problem
-  (delta_i6 = 1e6, walls, attraction) lives inside those blocks; the pair couplings left out
-  are weak, so GMRES converges in a few iterations. Memory and work are O(n) per Krylov
-  vector plus the O(K) pair loop of the RHS, where a dense LU would be O(n^3).
+  diagonal blocks of the Jacobian, (I - gamma J_ii)^-1, applied through its 6 x 6 Schur
+  complement on the velocities (:func:`~uavland.model.kernels.block_schur_factor`). The
+  stiff part of the problem (delta_i6 = 1e6, walls, attraction) lives inside those blocks;
+  the pair couplings left out are weak, so GMRES converges in a few iterations. Memory and
+  work are O(n) per Krylov vector plus the O(K) pair loop of the RHS, where a dense LU would
+  be O(n^3).
 
 Collision and boundary events: one CVODE root function, min(smallest surface gap, 1 m)
 (:meth:`~uavland.model.kernels.Kernels.event_gap`; continuous, zero exactly at a contact).
@@ -35,7 +37,7 @@ import numpy as np
 
 from uavland.backends._record import Recorder
 from uavland.backends._steppoly import StepLagrange
-from uavland.model.kernels import Kernels, block_apply, block_inverse
+from uavland.model.kernels import Kernels, block_schur_apply, block_schur_factor
 
 __all__ = ["integrate_cvode", "TOL_SCALE", "FAST_PATH_MAX_N"]
 
@@ -106,10 +108,11 @@ def integrate_cvode(
                 store["blocks"] = model.block_jacobian(y)
                 store["nje"] += 1
                 jnew[0] = 1
-            store["inv"] = block_inverse(store["blocks"], gamma)
+            # (I - gamma J_ii)^-1 through the 6 x 6 Schur complement (exact; see kernels)
+            store["inv"] = (*block_schur_factor(store["blocks"], gamma), gamma)
 
         def psolve(_t, _y, _yp, rvec, zvec, _gamma, _delta, _lr):
-            block_apply(store["inv"], rvec, zvec)
+            block_schur_apply(*store["inv"], rvec, zvec)
 
         options.update(
             linsolver="gmres", krylov_dim=krylov_dim, precond=CVODEPrecond(psetup, psolve)

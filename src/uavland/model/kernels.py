@@ -43,6 +43,8 @@ __all__ = [
     "neighbour_pairs",
     "block_inverse",
     "block_apply",
+    "block_schur_factor",
+    "block_schur_apply",
 ]
 
 LAW_CODES = {"exact": 0, "paper": 1}
@@ -70,22 +72,28 @@ _jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 @_jit
 def _pair_phi(M, reach2, rc2_in, rc2):
     """phi(M), phi'(M), phi''(M) of a pair term; rc2 <= 0 means no cut (phi = 1 / M)."""
-    inv = 1.0 / M
     if rc2 <= 0.0:
+        inv = 1.0 / M
         return inv, -inv * inv, 2.0 * inv * inv * inv
-    m0 = 0.5 * (rc2_in - reach2)
     m1 = 0.5 * (rc2 - reach2)
+    if M >= m1:  # beyond R (most listed pairs): no division
+        return 0.0, 0.0, 0.0
+    inv = 1.0 / M
+    m0 = 0.5 * (rc2_in - reach2)
     if M <= m0:
         return inv, -inv * inv, 2.0 * inv * inv * inv
-    if M >= m1:
-        return 0.0, 0.0, 0.0
     w = m1 - m0
     t = (M - m0) / w
     u = 1.0 - t
     poly = 462.0 + t * (-1980.0 + t * (3465.0 + t * (-3080.0 + t * (1386.0 - 252.0 * t))))
-    s = 1.0 - t**6 * poly
-    ds = -2772.0 * (t * u) ** 5 / w
-    dds = -13860.0 * (t * u) ** 4 * (1.0 - 2.0 * t) / (w * w)
+    # powers by squaring, written out: bitwise what numba's t**6 etc. give, without the calls
+    t2 = t * t
+    v = t * u
+    v2 = v * v
+    v4 = v2 * v2
+    s = 1.0 - (t2 * t2) * t2 * poly
+    ds = -2772.0 * (v4 * v) / w
+    dds = -13860.0 * v4 * (1.0 - 2.0 * t) / (w * w)
     phi = s * inv
     dphi = ds * inv - s * inv * inv
     ddphi = dds * inv - 2.0 * ds * inv * inv + 2.0 * s * inv * inv * inv
@@ -196,6 +204,22 @@ def _union_pairs(a, b, n):
         out[k, 0] = keys[k] // n
         out[k, 1] = keys[k] % n
     return out
+
+
+@_jit
+def _gather_gains(zeta, psi, idx):
+    """(zeta_ij, zeta_ji) and (psi_ij, psi_ji) (K, 2) each of the pairs idx (K, 2)."""
+    K = idx.shape[0]
+    gu = np.empty((K, 2))
+    gv = np.empty((K, 2))
+    for k in range(K):
+        i = idx[k, 0]
+        j = idx[k, 1]
+        gu[k, 0] = zeta[i, j]
+        gu[k, 1] = zeta[j, i]
+        gv[k, 0] = psi[i, j]
+        gv[k, 1] = psi[j, i]
+    return gu, gv
 
 
 def neighbour_pairs(pos: np.ndarray, radius: float | None) -> np.ndarray:
@@ -336,6 +360,17 @@ def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, ps
     ``pairs`` (K, 2) are the unordered pairs that interact (all of them without a cut);
     ``cut`` = (R_in^2, R^2), both <= 0 for no cut.
     """
+    return _force_parts(
+        x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, True
+    )
+
+
+@_jit
+def _force_parts(
+    x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts
+):
+    """:func:`_force`; with_parts False skips the wall and obstacle shares of L's parts (a
+    division per term the RHS does not need; f is bitwise the same either way)."""
     f = np.zeros((2 * n, 3))
     parts = np.zeros(8)
     q = oc.shape[0]
@@ -372,33 +407,56 @@ def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, ps
             G = Gp[i] if body == 0 else Gv[i]
             row = i if body == 0 else n + i
             A = 0.0
+            # this body's force in registers (f[row] is zero until here; same sums, same order)
+            p0 = x[b + off]
+            p1 = x[b + off + 1]
+            p2 = x[b + off + 2]
+            f0 = 0.0
+            f1 = 0.0
+            f2 = 0.0
             # walls (eq. 8, 9): W = x_a - r or eta_a - x_a - r, dW = +-unit
             for s in range(6):
                 a = s % 3
                 c = beta[i, s] if body == 0 else gamma[i, s]
+                pa = p0 if a == 0 else (p1 if a == 1 else p2)
                 if s < 3:
-                    H = x[b + off + a] - r
+                    H = pa - r
                     sg = 1.0
                 else:
-                    H = eta[a] - x[b + off + a] - r
+                    H = eta[a] - pa - r
                     sg = -1.0
                 A += c / H
-                f[row, a] -= c * G / (H * H) * sg
-                parts[2 + 3 * body] += c * G / H
+                t = c * G / (H * H) * sg
+                if a == 0:
+                    f0 -= t
+                elif a == 1:
+                    f1 -= t
+                else:
+                    f2 -= t
+                if with_parts:
+                    parts[2 + 3 * body] += c * G / H
             # obstacles (eq. 10, 11)
             for o in range(q):
                 c = alpha[i, o] if body == 0 else vs[i, o]
+                t0 = p0 - oc[o, 0]
+                t1 = p1 - oc[o, 1]
+                t2 = p2 - oc[o, 2]
                 h2 = 0.0
-                for a in range(3):
-                    t = x[b + off + a] - oc[o, a]
-                    h2 += t * t
+                h2 += t0 * t0
+                h2 += t1 * t1
+                h2 += t2 * t2
                 reach = r + ro[o]
                 H = 0.5 * (h2 - reach * reach)
                 A += c / H
                 w = c * G / (H * H)
-                for a in range(3):
-                    f[row, a] -= w * (x[b + off + a] - oc[o, a])
-                parts[3 + 3 * body] += c * G / H
+                f0 -= w * t0
+                f1 -= w * t1
+                f2 -= w * t2
+                if with_parts:
+                    parts[3 + 3 * body] += c * G / H
+            f[row, 0] = f0
+            f[row, 1] = f1
+            f[row, 2] = f2
             if body == 0:
                 Ap[i] += A
             else:
@@ -424,7 +482,9 @@ def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, ps
 
 @_jit
 def _rhs_into(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut):
-    f, _ = _force(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut)
+    f, _ = _force_parts(
+        x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False
+    )
     for i in range(n):
         b = 12 * i
         for a in range(3):
@@ -791,6 +851,86 @@ def block_apply(inv, r, z):
             z[12 * i + a] = s
 
 
+# The per-pair block preconditioner through its Schur complement. In slot order
+# P = (uav_pos, platform_pos), V = (uav_vel, platform_vel) a closed-loop block is
+# J_ii = [[0, I], [J_vp, J_vv]], so I - gamma J_ii = [[I, -gamma I], [-gamma J_vp, I - gamma J_vv]]
+# and (I - gamma J_ii) z = r is, exactly, z_V = S^-1 (r_V + gamma J_vp r_P), z_P = r_P + gamma z_V
+# with the 6 x 6 Schur complement S = I - gamma J_vv - gamma^2 J_vp. Storing S^-1 and gamma J_vp
+# (72 numbers a pair instead of the 144 of the 12 x 12 inverse) halves the memory each GMRES
+# preconditioner solve reads, and inverting 6 x 6 instead of 12 x 12 is ~8x less work.
+_SLOT_P = np.array([0, 1, 2, 6, 7, 8])
+_SLOT_V = np.array([3, 4, 5, 9, 10, 11])
+
+
+@_jit
+def _inv6(S, out):
+    """out = S^-1 for one 6 x 6 matrix (Gauss-Jordan with partial pivoting); S is overwritten."""
+    for r in range(6):
+        for c in range(6):
+            out[r, c] = 1.0 if r == c else 0.0
+    for c in range(6):
+        p = c
+        big = abs(S[c, c])
+        for r in range(c + 1, 6):
+            if abs(S[r, c]) > big:
+                big = abs(S[r, c])
+                p = r
+        if p != c:
+            for k in range(6):
+                S[c, k], S[p, k] = S[p, k], S[c, k]
+                out[c, k], out[p, k] = out[p, k], out[c, k]
+        piv = 1.0 / S[c, c]
+        for k in range(6):
+            S[c, k] *= piv
+            out[c, k] *= piv
+        for r in range(6):
+            if r != c:
+                m = S[r, c]
+                if m != 0.0:
+                    for k in range(6):
+                        S[r, k] -= m * S[c, k]
+                        out[r, k] -= m * out[c, k]
+
+
+@_jit
+def block_schur_factor(blocks, gamma):
+    """(S^-1 (n, 6, 6), gamma J_vp (n, 6, 6)) of the blocks (n, 12, 12) (see above)."""
+    n = blocks.shape[0]
+    sinv = np.empty((n, 6, 6))
+    cvp = np.empty((n, 6, 6))
+    S = np.empty((6, 6))
+    g2 = gamma * gamma
+    for i in range(n):
+        for r in range(6):
+            vr = _SLOT_V[r]
+            for c in range(6):
+                jvp = blocks[i, vr, _SLOT_P[c]]
+                cvp[i, r, c] = gamma * jvp
+                S[r, c] = (1.0 if r == c else 0.0) - gamma * blocks[i, vr, _SLOT_V[c]] - g2 * jvp
+        _inv6(S, sinv[i])
+    return sinv, cvp
+
+
+@_jit
+def block_schur_apply(sinv, cvp, gamma, r, z):
+    """z (12 n,) = blockdiag(I - gamma J_ii)^-1 r (12 n,) from :func:`block_schur_factor`."""
+    n = sinv.shape[0]
+    t = np.empty(6)
+    for i in range(n):
+        b = 12 * i
+        for a in range(6):
+            s = r[b + _SLOT_V[a]]
+            for c in range(6):
+                s += cvp[i, a, c] * r[b + _SLOT_P[c]]
+            t[a] = s
+        for a in range(6):
+            s = 0.0
+            for c in range(6):
+                s += sinv[i, a, c] * t[c]
+            z[b + _SLOT_V[a]] = s
+            z[b + _SLOT_P[a]] = r[b + _SLOT_P[a]] + gamma * s
+
+
 # -- clearances ----------------------------------------------------------------------------------
 @_jit
 def _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs):
@@ -942,10 +1082,8 @@ class Kernels:
 
     def _with_gains(self, idx: np.ndarray):
         """(idx (K, 2), UAV gains (K, 2), platform gains (K, 2)): contiguous per-pair gains."""
-        i, j = idx[:, 0], idx[:, 1]
-        zeta, psi = self.params.zeta, self.params.psi
-        gu = np.ascontiguousarray(np.stack([zeta[i, j], zeta[j, i]], axis=1), dtype=float)
-        gv = np.ascontiguousarray(np.stack([psi[i, j], psi[j, i]], axis=1), dtype=float)
+        zeta, psi = self._args[10], self._args[11]
+        gu, gv = _gather_gains(zeta, psi, idx)
         if self.interaction_radius is None:
             zt = np.ascontiguousarray(zeta.T, dtype=float)
             pt = np.ascontiguousarray(psi.T, dtype=float)
