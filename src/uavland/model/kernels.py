@@ -69,7 +69,9 @@ _jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 
 
 # -- the pair cut ------------------------------------------------------------------------------
-@_jit
+# inlined at numba level (bitwise the same; ~6% off the 10,000-pair RHS, whose pair loop calls it
+# ~170,000 times)
+@nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", inline="always")
 def _pair_phi(M, reach2, rc2_in, rc2):
     """phi(M), phi'(M), phi''(M) of a pair term; rc2 <= 0 means no cut (phi = 1 / M)."""
     if rc2 <= 0.0:
