@@ -6,9 +6,9 @@ stay the readable reference, these are what the solvers call.
 
 Every term of eq. (14) is c * G * phi(H): G an owner auxiliary function (Gp_i or Gv_i), H an
 avoidance function (W, F or M) and phi(H) = 1 / H. With an *interaction radius* (see
-:class:`Kernels`) the pair terms use phi(M) = s(M) / M instead, where s is a C^2 quintic
+:class:`Kernels`) the pair terms use phi(M) = s(M) / M instead, where s is a C^5 (degree 11)
 smoothstep falling from 1 to 0 as the centre distance of the two bodies goes from
-``r_in = cut_start * R`` to ``R``, so L stays C^2 and the exact law is still its gradient.
+``r_in = cut_start * R`` to ``R``, so L stays C^5 and the exact law is still its gradient.
 That cut is a departure from the paper (docs/performance.md).
 
 For one term the force (gradient) and its derivative, with slots X, Y over the bodies that G
