@@ -288,6 +288,25 @@ def test_report_and_animate_need_a_run_folder(command, tmp_path, capsys):
     assert capsys.readouterr().err == f"error: {tmp_path / 'missing'}: no such run folder\n"
 
 
+def test_swallowed_sigint_still_interrupts(tmp_path, monkeypatch, capsys):
+    """A SIGINT whose KeyboardInterrupt is swallowed by C code calling back into Python (as
+    numba's compiler callback does) still ends the run as interrupted, leaving nothing."""
+    real = uavland.simulate
+
+    def swallowing(scenario, **kw):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt:
+            pass  # what an "Exception ignored in callback" amounts to
+        return real(scenario, **kw)
+
+    monkeypatch.setattr(uavland, "simulate", swallowing)
+    out = tmp_path / "r"
+    assert main(["run", "single", "--out", str(out), *FAST]) == 130
+    assert capsys.readouterr().err == "interrupted; nothing written\n"
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_interrupt_inside_the_run_leaves_nothing(tmp_path, monkeypatch, capsys):
     """KeyboardInterrupt in the middle of the integration (deterministic, in-process)."""
     real = uavland.simulate

@@ -515,6 +515,7 @@ def _cmd_run(args) -> int:
         start = time.perf_counter()
         with _progress(t_end, show_bar) as update:
             result = simulate(scenario, t_eval=t_eval, progress=update)
+        _check_interrupt()
         wall = time.perf_counter() - start
         result.save(tmp / "result.npz")
         columns = trajectory_columns(result)
@@ -546,6 +547,7 @@ def _cmd_run(args) -> int:
             json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n", encoding="utf-8"
         )
         warnings = _write_plots(result, tmp, args)
+        _check_interrupt()
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
     lines = _summary_lines(result, out, wall)
@@ -642,8 +644,21 @@ def _cmd_sweep(args) -> int:
 
 
 # -- entry point ------------------------------------------------------------------------------
+_SIGNALLED: list[int] = []
+
+
 def _raise_interrupt(signum, frame):
+    # Remember the signal too: a KeyboardInterrupt raised while C code is calling back into
+    # Python (numba's compiler, a solver's callback) can be swallowed there, and the run must
+    # still end as interrupted (see _check_interrupt).
+    _SIGNALLED.append(signum)
     raise KeyboardInterrupt
+
+
+def _check_interrupt() -> None:
+    """Raise KeyboardInterrupt if SIGINT/SIGTERM arrived, even if it was swallowed."""
+    if _SIGNALLED:
+        raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -658,9 +673,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_INPUT
-    previous = None
-    with contextlib.suppress(ValueError):  # not the main thread: keep the default handler
-        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous = {}
+    _SIGNALLED.clear()
+    with contextlib.suppress(ValueError):  # not the main thread: keep the default handlers
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, _raise_interrupt)
     try:
         return args.func(args)
     except InputError as exc:
@@ -675,8 +692,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_OK
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":
