@@ -22,3 +22,17 @@ def test_example_runs(path):
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip(), f"{path.name} printed nothing"
+
+
+def test_readme_python_example_runs():
+    """The ```python block of README.md runs as written."""
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    blocks = readme.split("```python\n")[1:]
+    assert blocks, "README.md has no python example"
+    for block in blocks:
+        code = block.split("```", 1)[0]
+        proc = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+        )
+        assert proc.returncode == 0, proc.stderr
+        assert "Status.LANDED" in proc.stdout
