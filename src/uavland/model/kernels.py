@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from uavland.model.potentials import FAMILIES
 from uavland.scenario import Params
 
 __all__ = [
@@ -49,16 +50,8 @@ __all__ = [
 
 LAW_CODES = {"exact": 0, "paper": 1}
 
-BREAKDOWN_KEYS = (
-    "uav_attraction",
-    "platform_attraction",
-    "uav_walls",
-    "uav_obstacles",
-    "uav_uav",
-    "platform_walls",
-    "platform_obstacles",
-    "platform_platform",
-)
+# The parts of L, in the order of potentials.lyapunov_breakdown.
+BREAKDOWN_KEYS = ("uav_attraction", "platform_attraction", *FAMILIES)
 
 # error_model="numpy": 1 / 0 gives inf (as numpy) instead of raising, e.g. at a contact.
 # The collision root function is min(gap, EVENT_GAP_CAP) (metres): see Kernels.event_gap.
