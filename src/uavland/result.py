@@ -29,7 +29,7 @@ from uavland.metrics import (
 )
 from uavland.model.control import closed_loop_rhs, get_law
 from uavland.model.potentials import lyapunov as lyapunov_of
-from uavland.model.state import pack, unpack
+from uavland.model.state import unpack
 from uavland.scenario import Scenario
 
 __all__ = ["Status", "Snapshot", "SolverStats", "Result", "SimulationFailed"]
@@ -286,7 +286,3 @@ class Result:
             contact=None if meta["contact"] is None else Contact(**meta["contact"]),
             contact_time=meta["contact_time"],
         )
-
-    def state_vector(self, k: int) -> np.ndarray:
-        """The packed state (12 n,) of sample k."""
-        return pack(self.uav_pos[k], self.uav_vel[k], self.platform_pos[k], self.platform_vel[k])
