@@ -75,6 +75,22 @@ def _add(sub, name: str, help_: str, example: str) -> _Parser:
     )
 
 
+def _add_simulation_options(parser: _Parser) -> None:
+    """--law, --t-end, --rtol, --atol: override the scenario's ``simulation`` settings."""
+    parser.add_argument("--law", help="control law: exact (default) or paper")
+    parser.add_argument("--t-end", type=_positive, metavar="T", help="final time (s)")
+    parser.add_argument("--rtol", type=_positive, metavar="R", help="relative tolerance")
+    parser.add_argument("--atol", type=_positive, metavar="A", help="absolute tolerance")
+
+
+def _check_law_option(args) -> None:
+    """--law must name a registered control law."""
+    from uavland.model.control import LAWS
+
+    if args.law is not None and args.law not in LAWS:
+        raise InputError("--law", unknown_law(args.law))
+
+
 def build_parser() -> _Parser:
     """The argument parser of ``uavland`` (every command has ``--help`` with an example)."""
     from uavland import __version__
@@ -107,10 +123,7 @@ def build_parser() -> _Parser:
         metavar="SCENARIO",
         help="a scenario file (.yaml, .yml, .json) or a built-in name (default: paper)",
     )
-    run.add_argument("--law", help="control law: exact (default) or paper")
-    run.add_argument("--t-end", type=_positive, metavar="T", help="final time (s)")
-    run.add_argument("--rtol", type=_positive, metavar="R", help="relative tolerance")
-    run.add_argument("--atol", type=_positive, metavar="A", help="absolute tolerance")
+    _add_simulation_options(run)
     run.add_argument(
         "--dt",
         type=_positive,
@@ -238,10 +251,7 @@ def build_parser() -> _Parser:
         help="a field path and its values, e.g. --set gains.zeta 1 5 25 or "
         "--set gains.delta_uav [10,10,10] [20,20,20]; repeat for a grid",
     )
-    sweep.add_argument("--law", help="control law: exact (default) or paper")
-    sweep.add_argument("--t-end", type=_positive, metavar="T", help="final time (s)")
-    sweep.add_argument("--rtol", type=_positive, metavar="R", help="relative tolerance")
-    sweep.add_argument("--atol", type=_positive, metavar="A", help="absolute tolerance")
+    _add_simulation_options(sweep)
     sweep.add_argument(
         "--scheduler",
         choices=("processes", "threads", "synchronous"),
@@ -486,13 +496,11 @@ def _cmd_run(args) -> int:
         write_trajectory_csv,
         write_trajectory_parquet,
     )
-    from uavland.model.control import LAWS
 
     scenario, source = _resolve_scenario(args.scenario)
+    _check_law_option(args)
     settings = scenario.simulation.model_dump()
     if args.law is not None:
-        if args.law not in LAWS:
-            raise InputError("--law", unknown_law(args.law))
         settings["law"] = args.law
     for key in ("t_end", "rtol", "atol"):
         if getattr(args, key) is not None:
@@ -605,14 +613,12 @@ def _sweep_values(items: list[str]) -> tuple[str, list]:
 
 def _cmd_sweep(args) -> int:
     from uavland import sweep
-    from uavland.model.control import LAWS
 
     base, _ = _resolve_scenario(args.scenario)
     if not args.set:
         raise InputError("--set", "give at least one --set FIELD VALUE... to sweep")
     grid = dict(_sweep_values(items) for items in args.set)
-    if args.law is not None and args.law not in LAWS:
-        raise InputError("--law", unknown_law(args.law))
+    _check_law_option(args)
     out = args.out
     if out is None:
         safe = re.sub(r"[^A-Za-z0-9._-]+", "-", base.name).strip("-.") or "sweep"
