@@ -62,6 +62,24 @@ def perturbed_state(scenario: uavland.Scenario, seed: int = 1) -> np.ndarray:
     return x
 
 
+def one_pair(uav, velocity, obstacles=(), **gains) -> uavland.Scenario:
+    """One pair in a 200 x 200 x 120 box: the UAV at ``uav`` moving at ``velocity``, ``gains``
+    for that pair (e.g. a tiny alpha so that a fast UAV reaches an obstacle)."""
+    return uavland.Scenario(
+        name="event-test",
+        workspace=(200, 200, 120),
+        pairs=[
+            {
+                "uav": {"position": uav, "velocity": velocity, "radius": 1},
+                "platform": {"position": (30, 30, 10), "radius": 4},
+                "target": {"position": (170, 170, 10)},
+                "gains": gains,
+            }
+        ],
+        obstacles=list(obstacles),
+    )
+
+
 @pytest.fixture(scope="session")
 def table1_exact(paper):
     return uavland.simulate(paper, law="exact")

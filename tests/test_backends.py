@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import grid_scenario
+from conftest import grid_scenario, one_pair
 
 import uavland
 from uavland.model import potentials
@@ -65,22 +65,6 @@ def test_backend_keeps_the_lyapunov_identity(table1_runs):
         assert (
             abs(r.lyapunov_rate[k] - r.dissipation[k]) <= 1e3 * np.finfo(float).eps * scale + 1e-300
         )
-
-
-def one_pair(uav, velocity, obstacles=(), **gains):
-    return uavland.Scenario(
-        name="event-test",
-        workspace=(200, 200, 120),
-        pairs=[
-            {
-                "uav": {"position": uav, "velocity": velocity, "radius": 1},
-                "platform": {"position": (30, 30, 10), "radius": 4},
-                "target": {"position": (170, 170, 10)},
-            }
-        ],
-        obstacles=list(obstacles),
-        gains=gains,
-    )
 
 
 @pytest.mark.parametrize("solver", BACKENDS)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import one_pair
 
 import uavland
 from uavland.model import control, potentials
@@ -100,22 +101,6 @@ def test_paper_law_rate_departs_as_documented(table1_paper):
 
 
 # --- events: collisions and wall strikes are reported, never integrated through ------------------
-
-
-def one_pair(uav, velocity, obstacles=(), **gains):
-    return uavland.Scenario(
-        name="event-test",
-        workspace=(200, 200, 120),
-        pairs=[
-            {
-                "uav": {"position": uav, "velocity": velocity, "radius": 1},
-                "platform": {"position": (30, 30, 10), "radius": 4},
-                "target": {"position": (170, 170, 10)},
-                "gains": gains,
-            }
-        ],
-        obstacles=list(obstacles),
-    )
 
 
 def assert_all_finite(result):
