@@ -134,6 +134,7 @@ def run_case(name: str, repeat: int) -> dict:
         if radius is not None:  # compile/load the cut kernels on a small problem first
             small = uavland.scenarios.random(50, 20, seed=1)
             uavland.simulate(small, t_end=1.0, rtol=1e-6, atol=1e-8, interaction_radius=radius)
+            _warm_threaded(small, radius)
         wall, r = _timed(go, repeat) if n <= 200 else _timed_once(go)
         rec = _result_record(r, wall)
         rec.update(
@@ -149,6 +150,21 @@ def run_case(name: str, repeat: int) -> dict:
     rec["case"] = name
     rec["peak_rss_mb"] = _peak_mb()
     return rec
+
+
+def _numba_threads() -> int:
+    import numba
+
+    return numba.config.NUMBA_NUM_THREADS
+
+
+def _warm_threaded(scenario, radius: float) -> None:
+    """Load (or compile) the threaded kernels that simulate() uses from PARALLEL_MIN_N pairs."""
+    from uavland.backends.cvode import integrate_cvode
+    from uavland.model.kernels import Kernels
+
+    model = Kernels(scenario.params, "exact", interaction_radius=radius, threaded=True)
+    integrate_cvode(scenario.initial_state(), model, 1.0, linear="krylov", max_points=10)
 
 
 def _timed_once(fn):
@@ -280,6 +296,7 @@ def main(argv=None) -> int:
             "platform": platform.platform(),
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
+            "numba_threads": _numba_threads(),
             "load_average": os.getloadavg(),
         },
         "command": "python benchmarks/run.py "

@@ -164,12 +164,17 @@ def test_cvode_failure_is_solver_failed_with_its_message(paper, monkeypatch):
 
     real = Kernels.bound
 
+    calls = [0]
+
     def poisoned(self):
         rhs, jac, gap = real(self)
 
         def bad_rhs(x, out):
+            # from the 200th call on the dynamics are NaN everywhere (a state-dependent
+            # poison, e.g. "below z = 99", can leave the solver creeping up to its edge)
+            calls[0] += 1
             rhs(x, out)
-            if x[2] < 99.0:  # once UAV 0 has descended 1 m, the dynamics turn to NaN
+            if calls[0] > 200:
                 out[:] = np.nan
             return out
 

@@ -189,3 +189,94 @@ def test_schur_preconditioner_is_the_block_inverse(cut_case, gamma):
     assert np.abs(z_schur - z_inv).max() <= 1e-10 * np.abs(z_inv).max()
     lhs = np.einsum("nab,nb->na", np.eye(12) - gamma * blocks, z_schur.reshape(-1, 12))
     assert np.abs(lhs - r.reshape(-1, 12)).max() <= 1e-9 * (1.0 + np.abs(r).max())
+
+
+# --- the threaded kernels (large n with an interaction radius) -----------------------------------
+
+
+@pytest.fixture(scope="module")
+def threaded_case():
+    """40 pairs on the 40 m grid with R = 60 m, forced onto the threaded kernels (the default
+    only switches at PARALLEL_MIN_N pairs), and the same model serial."""
+    sc = grid_scenario(40, False, seed=7)
+    x = perturbed_state(sc, seed=8)
+    serial = Kernels(sc.params, "exact", interaction_radius=60.0, threaded=False)
+    threaded = Kernels(sc.params, "exact", interaction_radius=60.0, threaded=True)
+    return sc, x, serial, threaded
+
+
+def test_threaded_kernels_match_the_serial_ones(threaded_case):
+    sc, x, serial, threaded = threaded_case
+    assert threaded.threaded and not serial.threaded
+    f_scale = np.max(np.abs(serial.force(x)))
+    close(threaded.rhs(x), serial.rhs(x), f_scale)
+    blocks = serial.block_jacobian(x)
+    close(threaded.block_jacobian(x), blocks, np.max(np.abs(blocks)))
+    # a minimum and a maximum are exact whatever the order
+    assert threaded.event_gap(x) == serial.event_gap(x)
+    gamma = 0.05
+    r = np.random.default_rng(9).normal(size=x.size)
+    z_serial, z_threaded = np.empty_like(r), np.empty_like(r)
+    serial.block_preconditioner(blocks, gamma)(r, z_serial)
+    threaded.block_preconditioner(blocks, gamma)(r, z_threaded)
+    np.testing.assert_array_equal(z_threaded, z_serial)
+
+
+def test_threaded_rhs_is_the_same_on_any_thread_count(threaded_case):
+    import numba
+
+    _, x, _, threaded = threaded_case
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = threaded.rhs(x).copy()
+        jac_one = threaded.block_jacobian(x)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        many = threaded.rhs(x).copy()
+        jac_many = threaded.block_jacobian(x)
+    finally:
+        numba.set_num_threads(before)
+    np.testing.assert_array_equal(one, many)
+    np.testing.assert_array_equal(jac_one, jac_many)
+
+
+def test_merged_pair_list_is_the_union_of_both_kinds(threaded_case):
+    _, x, _, threaded = threaded_case
+    uav, _, platform = threaded.pairs(x)[:3]
+    idx, mask, gains = threaded.merged_pairs(x)
+    both = {tuple(p) for p in uav} | {tuple(p) for p in platform}
+    assert len(idx) == len(both) and {tuple(p) for p in idx} == both
+    in_uav = {tuple(p) for p in uav}
+    in_platform = {tuple(p) for p in platform}
+    for (i, j), m in zip(idx.tolist(), mask.tolist(), strict=True):
+        assert m == ((i, j) in in_uav) + 2 * ((i, j) in in_platform)
+    p = threaded.params
+    np.testing.assert_array_equal(gains[:, 0], p.zeta[idx[:, 0], idx[:, 1]])
+    np.testing.assert_array_equal(gains[:, 3], p.psi[idx[:, 1], idx[:, 0]])
+    assert 0 < np.count_nonzero(mask == 3) < len(mask)  # both kinds and single kinds occur
+
+
+def test_threaded_needs_a_cut():
+    sc = grid_scenario(3, False)
+    with pytest.raises(ValueError, match="threaded"):
+        Kernels(sc.params, "exact", threaded=True)
+
+
+def test_threaded_run_matches_the_serial_run():
+    """A whole CVODE run on the threaded kernels follows the serial one to the tolerance."""
+    from uavland.backends.cvode import integrate_cvode
+
+    sc = grid_scenario(20, True, seed=11)
+    x0 = sc.initial_state()
+    runs = {}
+    for threaded in (False, True):
+        model = Kernels(sc.params, "exact", interaction_radius=50.0, threaded=threaded)
+        runs[threaded] = integrate_cvode(
+            x0, model, 30.0, linear="krylov", rtol=1e-8, atol=1e-10, max_points=20
+        )
+    a, b = runs[False], runs[True]
+    assert a.success and b.success
+    scale = 1e-8 * np.abs(a.y[-1]) + 1e-10
+    assert np.all(np.abs(a.y[-1] - b.y[-1]) <= 100 * scale)
+    L = np.array([Kernels(sc.params, interaction_radius=50.0).lyapunov(y) for y in b.y])
+    assert np.max(np.diff(L)) <= 1e-8 * L[0]

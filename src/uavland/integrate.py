@@ -116,6 +116,22 @@ def contact_from_kernels(model, x: np.ndarray) -> Contact:
     return Contact(other_kind, f"{body_kind} {i}", f"{other_kind} {j}", value)
 
 
+def just_before_contact(t_hit: float, t_lo: float, state_at, gap) -> tuple[float, np.ndarray]:
+    """(t, state_at(t)) for the latest t in [t_lo, t_hit] tried whose gap is not exactly 0.
+
+    Exactly touching gives L = inf, so a run stopped at a contact reports a state just
+    before it. Steps back from t_hit by 1, 2, 4 ... ulps of t_hit: a position changes by
+    less than one of its own ulps per ulp of t when the speed is below |x| / |t|.
+    """
+    t, x = t_hit, state_at(t_hit)
+    back = np.spacing(t_hit)
+    while gap(x) == 0.0 and t_hit - back >= t_lo:
+        t = t_hit - back
+        x = state_at(t)
+        back *= 2.0
+    return t, x
+
+
 def min_gap(x: np.ndarray, params: Params) -> float:
     """The smallest surface gap of state x over walls, obstacles and other bodies (m)."""
     return float(min(np.min(a) for a in pt.clearances(x, params) if a.size))
@@ -286,12 +302,7 @@ def _integrate_scipy(
                 xtol=1e-12,
                 rtol=1e-12,
             )
-            x_hit = dense(contact_time)
-            for _ in range(8):  # exactly touching gives L = inf: report the last ulp before
-                if gap(x_hit) != 0.0:
-                    break
-                contact_time = float(np.nextafter(contact_time, t_old))
-                x_hit = dense(contact_time)
+            contact_time, x_hit = just_before_contact(contact_time, t_old, dense, gap)
             contact = (
                 find_contact(x_hit, params) if model is None else contact_from_kernels(model, x_hit)
             )

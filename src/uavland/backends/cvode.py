@@ -37,7 +37,7 @@ import numpy as np
 
 from uavland.backends._record import Recorder
 from uavland.backends._steppoly import StepLagrange
-from uavland.model.kernels import Kernels, block_schur_apply, block_schur_factor
+from uavland.model.kernels import Kernels
 
 __all__ = ["integrate_cvode", "TOL_SCALE", "FAST_PATH_MAX_N"]
 
@@ -109,10 +109,10 @@ def integrate_cvode(
                 store["nje"] += 1
                 jnew[0] = 1
             # (I - gamma J_ii)^-1 through the 6 x 6 Schur complement (exact; see kernels)
-            store["inv"] = (*block_schur_factor(store["blocks"], gamma), gamma)
+            store["apply"] = model.block_preconditioner(store["blocks"], gamma)
 
         def psolve(_t, _y, _yp, rvec, zvec, _gamma, _delta, _lr):
-            block_schur_apply(*store["inv"], rvec, zvec)
+            store["apply"](rvec, zvec)
 
         options.update(
             linsolver="gmres", krylov_dim=krylov_dim, precond=CVODEPrecond(psetup, psolve)
@@ -165,7 +165,7 @@ def _solve_step_by_step(solver, model, x0, t_end, t_eval, max_points, progress) 
         t_now = float(out.t)
         if t_now <= t_prev:  # CVODE re-reports its last step after an interpolation call
             continue
-        y = np.array(out.y, dtype=float)
+        y = np.asarray(out.y, dtype=float)  # already a fresh copy (scikit-sundae's)
         if not np.all(np.isfinite(y)):
             success, message = False, f"non-finite state at t = {t_now:.6g}"
             break
@@ -194,7 +194,7 @@ def _solve_step_by_step(solver, model, x0, t_end, t_eval, max_points, progress) 
 
 
 def _output(run: dict, model: Kernels, nfev: int, njev: int):
-    from uavland.integrate import IntegrationOutput, contact_from_kernels
+    from uavland.integrate import IntegrationOutput, contact_from_kernels, just_before_contact
 
     dense = None
     if run["steps_t"] is not None and run["steps_t"].size >= 2:
@@ -204,12 +204,9 @@ def _output(run: dict, model: Kernels, nfev: int, njev: int):
     t, y = run["t"], run["y"]
     if run["hit"]:
         t_hit, x_hit = float(t[-1]), y[-1]
-        if dense is not None:  # exactly touching gives L = inf: report the last ulp before
-            for _ in range(8):
-                if model.min_gap(x_hit) != 0.0:
-                    break
-                t_hit = float(np.nextafter(t_hit, -np.inf))
-                x_hit = dense(t_hit)
+        if dense is not None:  # exactly touching gives L = inf: report a state just before
+            t_lo = float(t[-2]) if t.size > 1 else 0.0
+            t_hit, x_hit = just_before_contact(t_hit, t_lo, dense, model.min_gap)
             t, y = t.copy(), y.copy()
             t[-1], y[-1] = t_hit, x_hit
             if run["steps_t"] is not None:

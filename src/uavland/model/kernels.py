@@ -46,6 +46,9 @@ __all__ = [
     "block_apply",
     "block_schur_factor",
     "block_schur_apply",
+    "block_schur_factor_par",
+    "block_schur_apply_par",
+    "PARALLEL_MIN_N",
 ]
 
 LAW_CODES = {"exact": 0, "paper": 1}
@@ -59,12 +62,16 @@ EVENT_GAP_CAP = 1.0
 EVENT_SKIN = 10.0  # metres of Verlet skin for the event's pair list
 
 _jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+# inlined at numba level: the same arithmetic wherever it is used (the serial and threaded RHS)
+_inline = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", inline="always")
+# numba threads (prange); NUMBA_NUM_THREADS or numba.set_num_threads sets how many
+_pjit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", parallel=True)
 
 
 # -- the pair cut ------------------------------------------------------------------------------
 # inlined at numba level (bitwise the same; ~6% off the 10,000-pair RHS, whose pair loop calls it
 # ~170,000 times)
-@nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", inline="always")
+@_inline
 def _pair_phi(M, reach2, rc2_in, rc2):
     """phi(M), phi'(M), phi''(M) of a pair term; rc2 <= 0 means no cut (phi = 1 / M)."""
     if rc2 <= 0.0:
@@ -77,8 +84,8 @@ def _pair_phi(M, reach2, rc2_in, rc2):
     m0 = 0.5 * (rc2_in - reach2)
     if M <= m0:
         return inv, -inv * inv, 2.0 * inv * inv * inv
-    w = m1 - m0
-    t = (M - m0) / w
+    inv_w = 2.0 / (rc2 - rc2_in)  # 1 / (m1 - m0), the band's width in M; constant per model
+    t = (M - m0) * inv_w
     u = 1.0 - t
     poly = 462.0 + t * (-1980.0 + t * (3465.0 + t * (-3080.0 + t * (1386.0 - 252.0 * t))))
     # powers by squaring, written out: bitwise what numba's t**6 etc. give, without the calls
@@ -87,8 +94,8 @@ def _pair_phi(M, reach2, rc2_in, rc2):
     v2 = v * v
     v4 = v2 * v2
     s = 1.0 - (t2 * t2) * t2 * poly
-    ds = -2772.0 * (v4 * v) / w
-    dds = -13860.0 * v4 * (1.0 - 2.0 * t) / (w * w)
+    ds = -2772.0 * (v4 * v) * inv_w
+    dds = -13860.0 * v4 * (1.0 - 2.0 * t) * (inv_w * inv_w)
     phi = s * inv
     dphi = ds * inv - s * inv * inv
     ddphi = dds * inv - 2.0 * ds * inv * inv + 2.0 * s * inv * inv * inv
@@ -96,36 +103,17 @@ def _pair_phi(M, reach2, rc2_in, rc2):
 
 
 # -- neighbour list (cell list) ------------------------------------------------------------------
-@_jit
-def _cell_pairs(pos, radius_cut):
-    """Unordered pairs (i < j) of rows of pos (m, 3) closer than radius_cut, via a cell list."""
-    m = pos.shape[0]
-    lo = np.empty(3)
-    hi = np.empty(3)
-    for a in range(3):
-        lo[a] = pos[:, a].min()
-        hi[a] = pos[:, a].max()
-    dims = np.empty(3, dtype=np.int64)
-    for a in range(3):
-        dims[a] = max(1, int((hi[a] - lo[a]) / radius_cut) + 1)
-    ncell = dims[0] * dims[1] * dims[2]
-    cell = np.empty(m, dtype=np.int64)
-    cx = np.empty((m, 3), dtype=np.int64)
-    for i in range(m):
-        for a in range(3):
-            cx[i, a] = min(dims[a] - 1, int((pos[i, a] - lo[a]) / radius_cut))
-        cell[i] = (cx[i, 0] * dims[1] + cx[i, 1]) * dims[2] + cx[i, 2]
-    order = np.argsort(cell)
-    start = np.zeros(ncell + 1, dtype=np.int64)
-    for i in range(m):
-        start[cell[i] + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
-    r2 = radius_cut * radius_cut
-    cap = 16 * m + 16
-    out = np.empty((cap, 2), dtype=np.int64)
+_SCAN_BLOCKS = 16  # blocks of rows scanned in parallel by _cell_pairs
+_SCAN_ROOM = 48  # pairs a row may add on average before a block's buffer is full
+
+
+@_inline
+def _scan_rows(pos, i0, i1, cx, dims, start, order, r2, out):
+    """The pairs (i, j > i) closer than sqrt(r2) for rows i0 <= i < i1 into out (cap, 2):
+    their count, or -1 when out is too small."""
     k = 0
-    for i in range(m):
+    cap = out.shape[0]
+    for i in range(i0, i1):
         for dx in range(-1, 2):
             gx = cx[i, 0] + dx
             if gx < 0 or gx >= dims[0]:
@@ -149,14 +137,58 @@ def _cell_pairs(pos, radius_cut):
                             d2 += t * t
                         if d2 < r2:
                             if k == cap:
-                                grown = np.empty((2 * cap, 2), dtype=np.int64)
-                                grown[:k] = out[:k]
-                                out = grown
-                                cap *= 2
+                                return -1
                             out[k, 0] = i
                             out[k, 1] = j
                             k += 1
-    return out[:k].copy()
+    return k
+
+
+@_pjit
+def _cell_pairs(pos, radius_cut):
+    """Unordered pairs (i < j) of rows of pos (m, 3) closer than radius_cut, via a cell list;
+    in row order i, each row's partners in the order the cells are scanned (whatever the
+    thread count: blocks of rows are scanned in parallel and joined in order)."""
+    m = pos.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for a in range(3):
+        lo[a] = pos[:, a].min()
+        hi[a] = pos[:, a].max()
+    dims = np.empty(3, dtype=np.int64)
+    for a in range(3):
+        dims[a] = max(1, int((hi[a] - lo[a]) / radius_cut) + 1)
+    ncell = dims[0] * dims[1] * dims[2]
+    cell = np.empty(m, dtype=np.int64)
+    cx = np.empty((m, 3), dtype=np.int64)
+    for i in range(m):
+        for a in range(3):
+            cx[i, a] = min(dims[a] - 1, int((pos[i, a] - lo[a]) / radius_cut))
+        cell[i] = (cx[i, 0] * dims[1] + cx[i, 1]) * dims[2] + cx[i, 2]
+    order = np.argsort(cell)
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(m):
+        start[cell[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    r2 = radius_cut * radius_cut
+    B = _SCAN_BLOCKS
+    room = _SCAN_ROOM * ((m + B - 1) // B) + 16
+    count = np.full(B, -1, dtype=np.int64)
+    found = np.empty((B, 1, 2), dtype=np.int64)
+    while count.min() < 0:  # a crowded block: again with twice the room
+        found = np.empty((B, room, 2), dtype=np.int64)
+        for blk in nb.prange(B):
+            count[blk] = _scan_rows(
+                pos, blk * m // B, (blk + 1) * m // B, cx, dims, start, order, r2, found[blk]
+            )
+        room *= 2
+    out = np.empty((count.sum(), 2), dtype=np.int64)
+    k = 0
+    for blk in range(B):
+        out[k : k + count[blk]] = found[blk, : count[blk]]
+        k += count[blk]
+    return out
 
 
 @_jit
@@ -171,50 +203,48 @@ def _all_pairs(m):
     return out
 
 
+@_inline
+def _move2(x, ref, row, n):
+    """Squared displacement of body row (UAV i -> i, platform i -> n + i) from ref to x."""
+    base = 12 * (row % n) + 6 * (row // n)
+    d2 = 0.0
+    for a in range(3):
+        t = x[base + a] - ref[base + a]
+        d2 += t * t
+    return d2
+
+
 @_jit
 def _max_move2(x, ref):
     """Largest squared displacement of any UAV or platform centre between states x and ref."""
+    n = x.shape[0] // 12
     worst = 0.0
-    for i in range(x.shape[0] // 12):
-        for off in (0, 6):
-            d2 = 0.0
-            for a in range(3):
-                t = x[12 * i + off + a] - ref[12 * i + off + a]
-                d2 += t * t
-            worst = max(worst, d2)
+    for row in range(2 * n):
+        worst = max(worst, _move2(x, ref, row, n))
     return worst
 
 
-@_jit
-def _union_pairs(a, b, n):
-    """Sorted unique rows of the two (K, 2) pair lists a, b (i < j < n)."""
-    keys = np.empty(a.shape[0] + b.shape[0], dtype=np.int64)
-    for k in range(a.shape[0]):
-        keys[k] = a[k, 0] * n + a[k, 1]
-    for k in range(b.shape[0]):
-        keys[a.shape[0] + k] = b[k, 0] * n + b[k, 1]
-    keys = np.unique(keys)
-    out = np.empty((keys.shape[0], 2), dtype=np.int64)
-    for k in range(keys.shape[0]):
-        out[k, 0] = keys[k] // n
-        out[k, 1] = keys[k] % n
-    return out
+@_pjit
+def _max_move2_par(x, ref):
+    """:func:`_max_move2` on numba's threads (the same number)."""
+    n = x.shape[0] // 12
+    move = np.empty(2 * n)
+    for row in nb.prange(2 * n):
+        move[row] = _move2(x, ref, row, n)
+    return move.max()
 
 
-@_jit
-def _gather_gains(zeta, psi, idx):
-    """(zeta_ij, zeta_ji) and (psi_ij, psi_ji) (K, 2) each of the pairs idx (K, 2)."""
+@_pjit
+def _gather_gain(gain, idx):
+    """(gain_ij, gain_ji) (K, 2) of the pairs idx (K, 2) from the (n, n) matrix gain."""
     K = idx.shape[0]
-    gu = np.empty((K, 2))
-    gv = np.empty((K, 2))
-    for k in range(K):
+    out = np.empty((K, 2))
+    for k in nb.prange(K):
         i = idx[k, 0]
         j = idx[k, 1]
-        gu[k, 0] = zeta[i, j]
-        gu[k, 1] = zeta[j, i]
-        gv[k, 0] = psi[i, j]
-        gv[k, 1] = psi[j, i]
-    return gu, gv
+        out[k, 0] = gain[i, j]
+        out[k, 1] = gain[j, i]
+    return out
 
 
 def neighbour_pairs(pos: np.ndarray, radius: float | None) -> np.ndarray:
@@ -295,7 +325,8 @@ def _pair_forces_all(x, n, law, body, radius, gain, gainT, G, A, f, parts):
 def _pair_forces(x, n, law, body, radius, pl, cut, G, A, f, parts):
     """Pair terms of one kind (body 0: UAVs with zeta, 1: platforms with psi), in place.
 
-    pl = (pairs (K, 2) i < j, UAV gains (K, 2) = (zeta_ij, zeta_ji), platform gains (K, 2)).
+    pl = (UAV pairs (K, 2) i < j, their gains (K, 2) = (zeta_ij, zeta_ji), platform pairs
+    (K', 2), their gains (psi_ij, psi_ji), ...): see :meth:`Kernels.pairs`.
 
     Adds to A (the owner's avoidance sum, weight of its G gradient), to the forces f
     (2 n, 3) and to parts[4 + 3 body] (the family's share of L).
@@ -305,8 +336,8 @@ def _pair_forces(x, n, law, body, radius, pl, cut, G, A, f, parts):
     mult = 1.0 if law == 0 else 2.0
     no_cut = cut[1] <= 0.0
     total = 0.0
-    pairs = pl[0]
-    gain = pl[1] if body == 0 else pl[2]
+    pairs = pl[0] if body == 0 else pl[2]
+    gain = pl[1] if body == 0 else pl[3]
     K = pairs.shape[0]
     for k in range(K):
         i = pairs[k, 0]
@@ -360,6 +391,105 @@ def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, ps
     )
 
 
+@_inline
+def _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv):
+    """Pair i's landing offset e[i], target offset d[i], Gp[i], Gv[i] (written in place);
+    returns the two attraction parts of L: (Gp_i + |v_uav|^2 / 2, Gv_i + |v_platform|^2 / 2)."""
+    b = 12 * i
+    g1 = 0.0
+    g2 = 0.0
+    k1 = 0.0
+    k2 = 0.0
+    for a in range(3):
+        e[i, a] = x[b + a] - x[b + 6 + a]
+    e[i, 2] -= rv[i] + rp[i]
+    for a in range(3):
+        d[i, a] = x[b + 6 + a] - tgt[i, a]
+        g1 += e[i, a] * e[i, a]
+        g2 += d[i, a] * d[i, a]
+        k1 += x[b + 3 + a] * x[b + 3 + a]
+        k2 += x[b + 9 + a] * x[b + 9 + a]
+    Gp[i] = 0.5 * g1
+    Gv[i] = 0.5 * g2
+    return 0.5 * (g1 + k1), 0.5 * (g2 + k2)
+
+
+@_inline
+def _body_field(x, base, r, eta, oc, ro, wall_gain, obstacle_gain, G, with_parts):
+    """Walls (eq. 8, 9) and obstacles (eq. 10, 11) acting on one body: position
+    x[base:base + 3], radius r, its gains wall_gain (6,) and obstacle_gain (q,), its owner's G.
+    Returns (A, f0, f1, f2, wall share of L, obstacle share of L).
+
+    A is the body's avoidance sum (the weight of its G gradient), f its force from the H
+    gradients; the shares of L are computed only when with_parts (a division per term)."""
+    q = oc.shape[0]
+    A = 0.0
+    wall_share = 0.0
+    obstacle_share = 0.0
+    p0 = x[base]
+    p1 = x[base + 1]
+    p2 = x[base + 2]
+    f0 = 0.0
+    f1 = 0.0
+    f2 = 0.0
+    # walls: W = x_a - r or eta_a - x_a - r, dW = +-unit
+    for s in range(6):
+        a = s % 3
+        c = wall_gain[s]
+        pa = p0 if a == 0 else (p1 if a == 1 else p2)
+        if s < 3:
+            H = pa - r
+            sg = 1.0
+        else:
+            H = eta[a] - pa - r
+            sg = -1.0
+        inv = 1.0 / H  # one division a term
+        A += c * inv
+        t = c * G * inv * inv * sg
+        if a == 0:
+            f0 -= t
+        elif a == 1:
+            f1 -= t
+        else:
+            f2 -= t
+        if with_parts:
+            wall_share += c * G / H
+    # obstacles
+    for o in range(q):
+        c = obstacle_gain[o]
+        t0 = p0 - oc[o, 0]
+        t1 = p1 - oc[o, 1]
+        t2 = p2 - oc[o, 2]
+        h2 = 0.0
+        h2 += t0 * t0
+        h2 += t1 * t1
+        h2 += t2 * t2
+        reach = r + ro[o]
+        H = 0.5 * (h2 - reach * reach)
+        inv = 1.0 / H
+        A += c * inv
+        w = c * G * inv * inv
+        f0 -= w * t0
+        f1 -= w * t1
+        f2 -= w * t2
+        if with_parts:
+            obstacle_share += c * G / H
+    return A, f0, f1, f2, wall_share, obstacle_share
+
+
+@_inline
+def _owner_force(x, i, n, law, e, d, Ap, Av, f):
+    """Adds the G-gradient terms of pair i (weights 1 + A) to f[i] and f[n + i]."""
+    b = 12 * i
+    for a in range(3):
+        f[i, a] += e[i, a] * (1.0 + Ap[i])
+        f[n + i, a] += d[i, a] * (1.0 + Av[i]) - e[i, a]
+        if law == 0:
+            f[n + i, a] -= e[i, a] * Ap[i]
+        else:
+            f[n + i, a] -= (x[b + a] - x[b + 6 + a]) * Ap[i]
+
+
 @_jit
 def _force_parts(
     x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts
@@ -368,7 +498,6 @@ def _force_parts(
     division per term the RHS does not need; f is bitwise the same either way)."""
     f = np.zeros((2 * n, 3))
     parts = np.zeros(8)
-    q = oc.shape[0]
     Ap = np.zeros(n)
     Av = np.zeros(n)
     Gp = np.empty(n)
@@ -376,79 +505,21 @@ def _force_parts(
     e = np.empty((n, 3))
     d = np.empty((n, 3))
     for i in range(n):
-        b = 12 * i
-        g1 = 0.0
-        g2 = 0.0
-        k1 = 0.0
-        k2 = 0.0
-        for a in range(3):
-            e[i, a] = x[b + a] - x[b + 6 + a]
-        e[i, 2] -= rv[i] + rp[i]
-        for a in range(3):
-            d[i, a] = x[b + 6 + a] - tgt[i, a]
-            g1 += e[i, a] * e[i, a]
-            g2 += d[i, a] * d[i, a]
-            k1 += x[b + 3 + a] * x[b + 3 + a]
-            k2 += x[b + 9 + a] * x[b + 9 + a]
-        Gp[i] = 0.5 * g1
-        Gv[i] = 0.5 * g2
-        parts[0] += 0.5 * (g1 + k1)
-        parts[1] += 0.5 * (g2 + k2)
+        uav_part, platform_part = _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv)
+        parts[0] += uav_part
+        parts[1] += platform_part
     for i in range(n):
-        b = 12 * i
         for body in range(2):
-            off = 0 if body == 0 else 6
-            r = rp[i] if body == 0 else rv[i]
-            G = Gp[i] if body == 0 else Gv[i]
-            row = i if body == 0 else n + i
-            A = 0.0
-            # this body's force in registers (f[row] is zero until here; same sums, same order)
-            p0 = x[b + off]
-            p1 = x[b + off + 1]
-            p2 = x[b + off + 2]
-            f0 = 0.0
-            f1 = 0.0
-            f2 = 0.0
-            # walls (eq. 8, 9): W = x_a - r or eta_a - x_a - r, dW = +-unit
-            for s in range(6):
-                a = s % 3
-                c = beta[i, s] if body == 0 else gamma[i, s]
-                pa = p0 if a == 0 else (p1 if a == 1 else p2)
-                if s < 3:
-                    H = pa - r
-                    sg = 1.0
-                else:
-                    H = eta[a] - pa - r
-                    sg = -1.0
-                A += c / H
-                t = c * G / (H * H) * sg
-                if a == 0:
-                    f0 -= t
-                elif a == 1:
-                    f1 -= t
-                else:
-                    f2 -= t
-                if with_parts:
-                    parts[2 + 3 * body] += c * G / H
-            # obstacles (eq. 10, 11)
-            for o in range(q):
-                c = alpha[i, o] if body == 0 else vs[i, o]
-                t0 = p0 - oc[o, 0]
-                t1 = p1 - oc[o, 1]
-                t2 = p2 - oc[o, 2]
-                h2 = 0.0
-                h2 += t0 * t0
-                h2 += t1 * t1
-                h2 += t2 * t2
-                reach = r + ro[o]
-                H = 0.5 * (h2 - reach * reach)
-                A += c / H
-                w = c * G / (H * H)
-                f0 -= w * t0
-                f1 -= w * t1
-                f2 -= w * t2
-                if with_parts:
-                    parts[3 + 3 * body] += c * G / H
+            if body == 0:
+                field = _body_field(
+                    x, 12 * i, rp[i], eta, oc, ro, beta[i], alpha[i], Gp[i], with_parts
+                )
+            else:
+                field = _body_field(
+                    x, 12 * i + 6, rv[i], eta, oc, ro, gamma[i], vs[i], Gv[i], with_parts
+                )
+            A, f0, f1, f2, ws, os = field
+            row = i + n * body
             f[row, 0] = f0
             f[row, 1] = f1
             f[row, 2] = f2
@@ -456,23 +527,29 @@ def _force_parts(
                 Ap[i] += A
             else:
                 Av[i] += A
+            parts[2 + 3 * body] += ws
+            parts[3 + 3 * body] += os
     # pairs (eq. 12, 13): term ij is zeta_ij Gp_i phi(Mp_ij), owned by i
-    if cut[1] <= 0.0:  # no cut: every pair interacts (the paper); pairs[3:5] = gain^T
-        _pair_forces_all(x, n, law, 0, rp, zeta, pairs[3], Gp, Ap, f, parts)
-        _pair_forces_all(x, n, law, 1, rv, psi, pairs[4], Gv, Av, f, parts)
+    if cut[1] <= 0.0:  # no cut: every pair interacts (the paper); pairs[4:6] = gain^T
+        _pair_forces_all(x, n, law, 0, rp, zeta, pairs[4], Gp, Ap, f, parts)
+        _pair_forces_all(x, n, law, 1, rv, psi, pairs[5], Gv, Av, f, parts)
     else:
         _pair_forces(x, n, law, 0, rp, pairs, cut, Gp, Ap, f, parts)
         _pair_forces(x, n, law, 1, rv, pairs, cut, Gv, Av, f, parts)
     for i in range(n):
-        b = 12 * i
-        for a in range(3):
-            f[i, a] += e[i, a] * (1.0 + Ap[i])
-            f[n + i, a] += d[i, a] * (1.0 + Av[i]) - e[i, a]
-            if law == 0:
-                f[n + i, a] -= e[i, a] * Ap[i]
-            else:
-                f[n + i, a] -= (x[b + a] - x[b + 6 + a]) * Ap[i]
+        _owner_force(x, i, n, law, e, d, Ap, Av, f)
     return f, parts
+
+
+@_inline
+def _rhs_row(x, out, i, n, delta, f):
+    """dx/dt of pair i from its forces f[i], f[n + i]."""
+    b = 12 * i
+    for a in range(3):
+        out[b + a] = x[b + 3 + a]
+        out[b + 6 + a] = x[b + 9 + a]
+        out[b + 3 + a] = -(delta[i, a] * x[b + 3 + a] + f[i, a])
+        out[b + 9 + a] = -(delta[n + i, a] * x[b + 9 + a] + f[n + i, a])
 
 
 @_jit
@@ -481,12 +558,159 @@ def _rhs_into(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, z
         x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False
     )
     for i in range(n):
-        b = 12 * i
-        for a in range(3):
-            out[b + a] = x[b + 3 + a]
-            out[b + 6 + a] = x[b + 9 + a]
-            out[b + 3 + a] = -(delta[i, a] * x[b + 3 + a] + f[i, a])
-            out[b + 9 + a] = -(delta[n + i, a] * x[b + 9 + a] + f[n + i, a])
+        _rhs_row(x, out, i, n, delta, f)
+
+
+# -- the same RHS on several threads (large n with a pair list) ---------------------------------
+# The serial pair loop scatters each pair's terms into both bodies, which threads cannot share.
+# Here the listed pairs are cut into PAIR_CHUNKS consecutive chunks, each scattered into its own
+# buffer, and each body then adds its chunks' sums in chunk order. The chunk count is fixed, not
+# the thread count, so the result is the same to the last bit on any number of threads; it
+# differs from the serial loop's only by the order of the additions (rounding; tests compare).
+PAIR_CHUNKS = 4
+# The threaded RHS is used with an interaction radius from this many pairs (below it the
+# threads' start-up, ~10 us a parallel loop, is a large part of an RHS call).
+PARALLEL_MIN_N = 1000
+
+
+@_inline
+def _pair_term(x, law, i, j, off, c_ij, c_ji, reach, G_i, G_j, cut, buf, col):
+    """Adds pair term (i, j) of one kind (off 0: UAVs, 6: platforms) to buf (n, 8): row i
+    holds (A, f) of UAV i in columns 0-3 and of platform i in 4-7 (col: 0 or 4)."""
+    bi = 12 * i + off
+    bj = 12 * j + off
+    d0 = x[bi] - x[bj]
+    d1 = x[bi + 1] - x[bj + 1]
+    d2 = x[bi + 2] - x[bj + 2]
+    reach2 = reach * reach
+    M = 0.5 * (d0 * d0 + d1 * d1 + d2 * d2 - reach2)
+    phi, dphi, _ = _pair_phi(M, reach2, cut[0], cut[1])
+    if phi == 0.0 and dphi == 0.0:
+        return
+    bij = c_ij * G_i * dphi
+    bji = c_ji * G_j * dphi
+    if law == 0:
+        wi = bij + bji
+        wj = wi
+    else:
+        wi = 2.0 * bij
+        wj = 2.0 * bji
+    buf[i, col] += c_ij * phi
+    buf[i, col + 1] += wi * d0
+    buf[i, col + 2] += wi * d1
+    buf[i, col + 3] += wi * d2
+    buf[j, col] += c_ji * phi
+    buf[j, col + 1] -= wj * d0
+    buf[j, col + 2] -= wj * d1
+    buf[j, col + 3] -= wj * d2
+
+
+@_jit
+def _merge_pairs(uav, platform, n):
+    """One list of the pairs in either list (both grouped by their first index i, in
+    increasing i), with a mask per pair: 1 listed for the UAVs, 2 for the platforms, 3 both."""
+    Ku = uav.shape[0]
+    Kv = platform.shape[0]
+    out = np.empty((Ku + Kv, 2), dtype=np.int64)
+    mask = np.empty(Ku + Kv, dtype=np.int64)
+    slot = np.empty(n, dtype=np.int64)  # where pair (i, j) went, valid while owner[j] == i
+    owner = np.full(n, -1, dtype=np.int64)
+    k = 0
+    ku = 0
+    kv = 0
+    for i in range(n):
+        while ku < Ku and uav[ku, 0] == i:
+            j = uav[ku, 1]
+            out[k, 0] = i
+            out[k, 1] = j
+            mask[k] = 1
+            slot[j] = k
+            owner[j] = i
+            k += 1
+            ku += 1
+        while kv < Kv and platform[kv, 0] == i:
+            j = platform[kv, 1]
+            if owner[j] == i:
+                mask[slot[j]] = 3
+            else:
+                out[k, 0] = i
+                out[k, 1] = j
+                mask[k] = 2
+                k += 1
+            kv += 1
+    return out[:k].copy(), mask[:k].copy()
+
+
+@_pjit
+def _gather_gains4(zeta, psi, idx):
+    """(zeta_ij, zeta_ji, psi_ij, psi_ji) (K, 4) of the pairs idx (K, 2)."""
+    K = idx.shape[0]
+    out = np.empty((K, 4))
+    for k in nb.prange(K):
+        i = idx[k, 0]
+        j = idx[k, 1]
+        out[k, 0] = zeta[i, j]
+        out[k, 1] = zeta[j, i]
+        out[k, 2] = psi[i, j]
+        out[k, 3] = psi[j, i]
+    return out
+
+
+@_pjit
+def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, buf):
+    """:func:`_rhs_into` with an interaction radius, on numba's threads.
+
+    pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs` and
+    :func:`_gather_gains4`; buf (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed
+    pair does both of its kinds in one visit, and row i of buf holds both bodies of pair i,
+    which keeps the memory traffic low (measured 1.5 ms against 1.9 ms for the pair terms of
+    one list per kind at n = 10,000)."""
+    f = np.empty((2 * n, 3))
+    A = np.empty(2 * n)  # Ap then Av
+    G = np.empty(2 * n)  # Gp then Gv
+    e = np.empty((n, 3))
+    d = np.empty((n, 3))
+    Gp = G[:n]
+    Gv = G[n:]
+    for i in nb.prange(n):
+        _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv)
+    idx, mask, gain = pr
+    K = idx.shape[0]
+    C = buf.shape[0]
+    for c in nb.prange(C):
+        chunk = buf[c]
+        chunk[:, :] = 0.0
+        for k in range(c * K // C, (c + 1) * K // C):
+            i = idx[k, 0]
+            j = idx[k, 1]
+            if mask[k] & 1:
+                _pair_term(x, law, i, j, 0, gain[k, 0], gain[k, 1], rp[i] + rp[j],
+                           Gp[i], Gp[j], cut, chunk, 0)  # fmt: skip
+            if mask[k] & 2:
+                _pair_term(x, law, i, j, 6, gain[k, 2], gain[k, 3], rv[i] + rv[j],
+                           Gv[i], Gv[j], cut, chunk, 4)  # fmt: skip
+    for row in nb.prange(2 * n):
+        i = row % n
+        if row < n:
+            field = _body_field(x, 12 * i, rp[i], eta, oc, ro, be[i], al[i], G[row], False)
+        else:
+            field = _body_field(x, 12 * i + 6, rv[i], eta, oc, ro, ga[i], vs[i], G[row], False)
+        a_sum, f0, f1, f2, _, _ = field
+        col = 0 if row < n else 4
+        for c in range(C):
+            a_sum += buf[c, i, col]
+            f0 += buf[c, i, col + 1]
+            f1 += buf[c, i, col + 2]
+            f2 += buf[c, i, col + 3]
+        A[row] = a_sum
+        f[row, 0] = f0
+        f[row, 1] = f1
+        f[row, 2] = f2
+    Ap = A[:n]
+    Av = A[n:]
+    for i in nb.prange(n):
+        _owner_force(x, i, n, law, e, d, Ap, Av, f)
+        _rhs_row(x, out, i, n, delta, f)
 
 
 # -- Jacobian of f -------------------------------------------------------------------------------
@@ -523,6 +747,124 @@ def _term_jac(
                         out_diag[bx % n, bx // n, by // n, a, bb] += v
 
 
+@_inline
+def _owner_offsets(x, i, rp, rv, tgt, e, ep, d, Gp, Gv):
+    """Pair i's landing offset e[i] (ep[i] without the landing height), target offset d[i],
+    Gp[i] and Gv[i], written in place (the Jacobian's prologue)."""
+    b = 12 * i
+    for a in range(3):
+        ep[i, a] = x[b + a] - x[b + 6 + a]
+        e[i, a] = ep[i, a]
+        d[i, a] = x[b + 6 + a] - tgt[i, a]
+    e[i, 2] -= rv[i] + rp[i]
+    Gp[i] = 0.5 * (e[i, 0] ** 2 + e[i, 1] ** 2 + e[i, 2] ** 2)
+    Gv[i] = 0.5 * (d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
+
+
+@_inline
+def _attraction_block(diag, i, a):
+    """The Hessian of Gp_i + Gv_i (axis a) into pair i's diagonal block."""
+    diag[i, 0, 0, a, a] += 1.0
+    diag[i, 0, 1, a, a] -= 1.0
+    diag[i, 1, 0, a, a] -= 1.0
+    diag[i, 1, 1, a, a] += 2.0
+
+
+@_inline
+def _own_terms_jac(x, i, n, law, rp, rv, eta, oc, ro, beta, gamma, alpha, vs, Gp, Gv, e, ep, d,
+                   diag, full, dense):  # fmt: skip
+    """The wall and obstacle terms of UAV i and platform i into diag[i] (or full).
+
+    Each term is c G phi(H) with H a function of the body's own position only, so the slot
+    formula of the module docstring collapses to three sums over the body's terms,
+    S0 = sum c phi, S1 = sum c phi' dH, S2 = sum c (phi'' dH dH' + phi' d2H):
+    (own, own) += S0 d2G + dGp (x) S1 + S1 (x) dG + G S2, and for the UAV's platform slot
+    (UAV, platform) += -S0 I + S1 (x) dG_platform, (platform, UAV) += -S0 I + dGp_platform
+    (x) S1, (platform, platform) += S0 I."""
+    paper = law == 1
+    b = 12 * i
+    S1 = np.empty(3)
+    S2 = np.empty((3, 3))
+    for body in range(2):
+        off = 0 if body == 0 else 6
+        r = rp[i] if body == 0 else rv[i]
+        S0 = 0.0
+        for a in range(3):
+            S1[a] = 0.0
+            for bb in range(3):
+                S2[a, bb] = 0.0
+        # walls: dH = +-unit vector along a, d2H = 0
+        for s in range(6):
+            a = s % 3
+            c = beta[i, s] if body == 0 else gamma[i, s]
+            if s < 3:
+                H = x[b + off + a] - r
+                sg = 1.0
+            else:
+                H = eta[a] - x[b + off + a] - r
+                sg = -1.0
+            inv = 1.0 / H
+            S0 += c * inv
+            S1[a] += c * (-inv * inv) * sg
+            S2[a, a] += c * (2.0 * inv * inv * inv)
+        # obstacles: dH = p - o, d2H = I
+        for o in range(oc.shape[0]):
+            c = alpha[i, o] if body == 0 else vs[i, o]
+            t0 = x[b + off] - oc[o, 0]
+            t1 = x[b + off + 1] - oc[o, 1]
+            t2 = x[b + off + 2] - oc[o, 2]
+            reach = r + ro[o]
+            H = 0.5 * (t0 * t0 + t1 * t1 + t2 * t2 - reach * reach)
+            inv = 1.0 / H
+            c1 = c * (-inv * inv)
+            c2 = c * (2.0 * inv * inv * inv)
+            S0 += c * inv
+            S1[0] += c1 * t0
+            S1[1] += c1 * t1
+            S1[2] += c1 * t2
+            S2[0, 0] += c2 * t0 * t0 + c1
+            S2[0, 1] += c2 * t0 * t1
+            S2[0, 2] += c2 * t0 * t2
+            S2[1, 1] += c2 * t1 * t1 + c1
+            S2[1, 2] += c2 * t1 * t2
+            S2[2, 2] += c2 * t2 * t2 + c1
+        S2[1, 0] = S2[0, 1]
+        S2[2, 0] = S2[0, 2]
+        S2[2, 1] = S2[1, 2]
+        own = body  # local slot of the body: 0 UAV, 1 platform
+        G = Gp[i] if body == 0 else Gv[i]
+        for a in range(3):
+            g_a = e[i, a] if body == 0 else d[i, a]  # dG = dGp of the own slot
+            for bb in range(3):
+                g_b = e[i, bb] if body == 0 else d[i, bb]
+                v = g_a * S1[bb] + S1[a] * g_b + G * S2[a, bb]
+                if a == bb:
+                    v += S0
+                if dense:
+                    full[own * n + i, own * n + i, a, bb] += v
+                else:
+                    diag[i, own, own, a, bb] += v
+        if body == 0:  # the UAV's G also depends on its platform: slots (0, 1), (1, 0), (1, 1)
+            for a in range(3):
+                for bb in range(3):
+                    v01 = -S1[a] * e[i, bb]  # S1 (x) dG_platform, dG_platform = -e
+                    gp_a = -ep[i, a] if paper else -e[i, a]
+                    v10 = gp_a * S1[bb]  # dGp_platform (x) S1
+                    v11 = 0.0
+                    if a == bb:
+                        v01 -= S0
+                        v10 -= S0
+                        v11 = S0
+                    if dense:
+                        full[i, n + i, a, bb] += v01
+                        full[n + i, i, a, bb] += v10
+                        full[n + i, n + i, a, bb] += v11
+                    else:
+                        diag[i, 0, 1, a, bb] += v01
+                        diag[i, 1, 0, a, bb] += v10
+                        diag[i, 1, 1, a, bb] += v11
+
+
 @_jit
 def _force_jac(
     x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, dense
@@ -532,7 +874,6 @@ def _force_jac(
     In the per-pair mode only the couplings among the UAV and the platform of one pair are
     kept (the block-diagonal preconditioner of the Krylov back-end).
     """
-    q = oc.shape[0]
     diag = np.zeros((n, 2, 2, 3, 3))
     full = np.zeros((2 * n, 2 * n, 3, 3)) if dense else np.zeros((1, 1, 3, 3))
     Gp = np.empty(n)
@@ -541,14 +882,7 @@ def _force_jac(
     ep = np.empty((n, 3))
     d = np.empty((n, 3))
     for i in range(n):
-        b = 12 * i
-        for a in range(3):
-            ep[i, a] = x[b + a] - x[b + 6 + a]
-            e[i, a] = ep[i, a]
-            d[i, a] = x[b + 6 + a] - tgt[i, a]
-        e[i, 2] -= rv[i] + rp[i]
-        Gp[i] = 0.5 * (e[i, 0] ** 2 + e[i, 1] ** 2 + e[i, 2] ** 2)
-        Gv[i] = 0.5 * (d[i, 0] ** 2 + d[i, 1] ** 2 + d[i, 2] ** 2)
+        _owner_offsets(x, i, rp, rv, tgt, e, ep, d, Gp, Gv)
     # attraction Hessian (sum Gp + Gv)
     for i in range(n):
         for a in range(3):
@@ -558,10 +892,7 @@ def _force_jac(
                 full[n + i, i, a, a] -= 1.0
                 full[n + i, n + i, a, a] += 2.0
             else:
-                diag[i, 0, 0, a, a] += 1.0
-                diag[i, 0, 1, a, a] -= 1.0
-                diag[i, 1, 0, a, a] -= 1.0
-                diag[i, 1, 1, a, a] += 2.0
+                _attraction_block(diag, i, a)
     slot_body = np.empty(3, dtype=np.int64)
     dG = np.zeros((3, 3))
     dGp = np.zeros((3, 3))
@@ -571,80 +902,20 @@ def _force_jac(
     hrow = np.zeros(3, dtype=np.bool_)
     paper = law == 1
     for i in range(n):
-        b = 12 * i
-        for body in range(2):
-            off = 0 if body == 0 else 6
-            r = rp[i] if body == 0 else rv[i]
-            dG[:] = 0.0
-            dGp[:] = 0.0
-            d2G[:] = 0.0
-            d2H[:] = 0.0
-            dH[:] = 0.0
-            hrow[:] = False
-            if body == 0:
-                ns = 2
-                slot_body[0] = i
-                slot_body[1] = n + i
-                G = Gp[i]
-                for a in range(3):
-                    dG[0, a] = e[i, a]
-                    dG[1, a] = -e[i, a]
-                    dGp[0, a] = e[i, a]
-                    dGp[1, a] = -ep[i, a] if paper else -e[i, a]
-                d2G[0, 0] = 1.0
-                d2G[0, 1] = -1.0
-                d2G[1, 0] = -1.0
-                d2G[1, 1] = 1.0
-            else:
-                ns = 1
-                slot_body[0] = n + i
-                G = Gv[i]
-                for a in range(3):
-                    dG[0, a] = d[i, a]
-                    dGp[0, a] = d[i, a]
-                d2G[0, 0] = 1.0
-            hrow[0] = True  # slot 0 is the H owner; H depends on no other slot here
-            for s in range(6):
-                a = s % 3
-                c = beta[i, s] if body == 0 else gamma[i, s]
-                for t in range(3):
-                    dH[0, t] = 0.0
-                if s < 3:
-                    H = x[b + off + a] - r
-                    dH[0, a] = 1.0
-                else:
-                    H = eta[a] - x[b + off + a] - r
-                    dH[0, a] = -1.0
-                inv = 1.0 / H
-                _term_jac(
-                    diag, full, slot_body, ns, dG, dGp, dH, d2G, d2H, hrow,
-                    c, G, inv, -inv * inv, 2.0 * inv**3, 1.0, n,
-                )  # fmt: skip
-            d2H[0, 0] = 1.0
-            for o in range(q):
-                c = alpha[i, o] if body == 0 else vs[i, o]
-                h2 = 0.0
-                for t in range(3):
-                    dH[0, t] = x[b + off + t] - oc[o, t]
-                    h2 += dH[0, t] ** 2
-                reach = r + ro[o]
-                H = 0.5 * (h2 - reach * reach)
-                inv = 1.0 / H
-                _term_jac(
-                    diag, full, slot_body, ns, dG, dGp, dH, d2G, d2H, hrow,
-                    c, G, inv, -inv * inv, 2.0 * inv**3, 1.0, n,
-                )  # fmt: skip
+        _own_terms_jac(x, i, n, law, rp, rv, eta, oc, ro, beta, gamma, alpha, vs, Gp, Gv,
+                       e, ep, d, diag, full, dense)  # fmt: skip
     # pair terms: slots [owner's G bodies..., other body]
     m = 1.0 if law == 0 else 2.0
     if not dense:
         _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag)
         return diag, full
-    idx, gu, gv = pairs[0], pairs[1], pairs[2]
-    for k in range(idx.shape[0]):
-        for flip in range(2):
-            i = idx[k, flip]
-            j = idx[k, 1 - flip]
-            for body in range(2):
+    for body in range(2):
+        idx = pairs[0] if body == 0 else pairs[2]
+        gain = pairs[1] if body == 0 else pairs[3]
+        for k in range(idx.shape[0]):
+            for flip in range(2):
+                i = idx[k, flip]
+                j = idx[k, 1 - flip]
                 off = 0 if body == 0 else 6
                 dG[:] = 0.0
                 dGp[:] = 0.0
@@ -659,7 +930,7 @@ def _force_jac(
                 h2 = delta0 * delta0 + delta1 * delta1 + delta2 * delta2
                 if body == 0:
                     reach = rp[i] + rp[j]
-                    c = gu[k, flip]
+                    c = gain[k, flip]
                     G = Gp[i]
                     ns = 3
                     slot_body[0] = i
@@ -677,7 +948,7 @@ def _force_jac(
                     hslot_j = 2
                 else:
                     reach = rv[i] + rv[j]
-                    c = gv[k, flip]
+                    c = gain[k, flip]
                     G = Gv[i]
                     ns = 2
                     slot_body[0] = n + i
@@ -713,8 +984,9 @@ def _force_jac(
 
 
 @_jit
-def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag):
-    """The pair terms' share of the per-pair diagonal blocks diag (n, 2, 2, 3, 3), in place.
+def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag, part=0, parts=1):
+    """The pair terms' share of the per-pair diagonal blocks diag (n, 2, 2, 3, 3), in place:
+    of chunk ``part`` of ``parts`` of each pair list (all of them by default).
 
     The slot formula of the module docstring written out for the blocks that stay inside one
     pair: for the term (owner i, other j), UAV slots P_i, V_i, P_j, Delta = p_i - p_j:
@@ -723,12 +995,14 @@ def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag):
     + c phi' g Delta' (g = -e, printed -(p - v)); (V_i, V_i) += c phi I; exact law only:
     (P_j, P_j) += c G phi'' Delta Delta' + c G phi' I. Platforms: the same with d_i, no V slot.
     """
-    idx, gu, gv = pairs[0], pairs[1], pairs[2]
     m = 1.0 if law == 0 else 2.0
     paper = law == 1
     dl = np.empty(3)
-    for k in range(idx.shape[0]):
-        for body in range(2):
+    for body in range(2):
+        idx = pairs[0] if body == 0 else pairs[2]
+        gain = pairs[1] if body == 0 else pairs[3]
+        K = idx.shape[0]
+        for k in range(part * K // parts, (part + 1) * K // parts):
             off = 6 * body
             i0 = idx[k, 0]
             j0 = idx[k, 1]
@@ -746,12 +1020,8 @@ def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag):
                 i = idx[k, flip]
                 j = idx[k, 1 - flip]
                 sg = 1.0 if flip == 0 else -1.0  # Delta of this term = sg * dl
-                if body == 0:
-                    c = gu[k, flip]
-                    G = Gp[i]
-                else:
-                    c = gv[k, flip]
-                    G = Gv[i]
+                c = gain[k, flip]
+                G = Gp[i] if body == 0 else Gv[i]
                 cp = c * phi
                 c1 = c * dphi
                 cg1 = c * G * dphi
@@ -802,6 +1072,21 @@ def _dense_jac_into(x, J, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
                     J[ri + 3 + a, cj + b] = -df[bi, bj, a, b]
 
 
+@_inline
+def _closed_loop_block(blocks, delta, i, n, out):
+    """Closed-loop 12 x 12 block i of the Jacobian into out[i] from df/dq blocks[i]."""
+    for lb in range(2):
+        r0 = 6 * lb
+        for a in range(3):
+            out[i, r0 + a, r0 + 3 + a] = 1.0
+            out[i, r0 + 3 + a, r0 + 3 + a] = -delta[i + lb * n, a]
+        for lc in range(2):
+            c0 = 6 * lc
+            for a in range(3):
+                for b in range(3):
+                    out[i, r0 + 3 + a, c0 + b] = -blocks[i, lb, lc, a, b]
+
+
 @_jit
 def _block_jac(x, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut):
     """Per-pair diagonal blocks (n, 12, 12) of the closed-loop Jacobian."""
@@ -810,16 +1095,39 @@ def _block_jac(x, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, p
     )
     out = np.zeros((n, 12, 12))
     for i in range(n):
-        for lb in range(2):
-            r0 = 6 * lb
-            for a in range(3):
-                out[i, r0 + a, r0 + 3 + a] = 1.0
-                out[i, r0 + 3 + a, r0 + 3 + a] = -delta[i + lb * n, a]
-            for lc in range(2):
-                c0 = 6 * lc
-                for a in range(3):
-                    for b in range(3):
-                        out[i, r0 + 3 + a, c0 + b] = -blocks[i, lb, lc, a, b]
+        _closed_loop_block(blocks, delta, i, n, out)
+    return out
+
+
+@_pjit
+def _block_jac_par(x, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, chunks):
+    """:func:`_block_jac` on numba's threads; chunks (PAIR_CHUNKS, n, 2, 2, 3, 3) is scratch.
+
+    The pair terms go through PAIR_CHUNKS private buffers added in order, as in
+    :func:`_rhs_into_par` (the same on any thread count; equal to the serial to rounding)."""
+    diag = np.zeros((n, 2, 2, 3, 3))
+    Gp = np.empty(n)
+    Gv = np.empty(n)
+    e = np.empty((n, 3))
+    ep = np.empty((n, 3))
+    d = np.empty((n, 3))
+    for i in nb.prange(n):
+        _owner_offsets(x, i, rp, rv, tgt, e, ep, d, Gp, Gv)
+    full = np.zeros((1, 1, 3, 3))
+    for i in nb.prange(n):
+        for a in range(3):
+            _attraction_block(diag, i, a)
+        _own_terms_jac(x, i, n, law, rp, rv, eta, oc, ro, be, ga, al, vs, Gp, Gv, e, ep, d,
+                       diag, full, False)  # fmt: skip
+    C = chunks.shape[0]
+    for c in nb.prange(C):
+        chunks[c] = 0.0
+        _pair_blocks(x, n, law, rp, rv, pr, cut, Gp, Gv, e, ep, d, chunks[c], c, C)
+    out = np.zeros((n, 12, 12))
+    for i in nb.prange(n):
+        for c in range(C):
+            diag[i] += chunks[c, i]
+        _closed_loop_block(diag, delta, i, n, out)
     return out
 
 
@@ -887,6 +1195,36 @@ def _inv6(S, out):
                         out[r, k] -= m * out[c, k]
 
 
+@_inline
+def _schur_factor_one(blocks, i, gamma, S, sinv, cvp):
+    """sinv[i] = S^-1 and cvp[i] = gamma J_vp of block i; S (6, 6) is scratch."""
+    g2 = gamma * gamma
+    for r in range(6):
+        vr = _SLOT_V[r]
+        for c in range(6):
+            jvp = blocks[i, vr, _SLOT_P[c]]
+            cvp[i, r, c] = gamma * jvp
+            S[r, c] = (1.0 if r == c else 0.0) - gamma * blocks[i, vr, _SLOT_V[c]] - g2 * jvp
+    _inv6(S, sinv[i])
+
+
+@_inline
+def _schur_apply_one(sinv, cvp, gamma, r, z, i, t):
+    """z = (I - gamma J_ii)^-1 r on pair i's 12 slots; t (6,) is scratch."""
+    b = 12 * i
+    for a in range(6):
+        s = r[b + _SLOT_V[a]]
+        for c in range(6):
+            s += cvp[i, a, c] * r[b + _SLOT_P[c]]
+        t[a] = s
+    for a in range(6):
+        s = 0.0
+        for c in range(6):
+            s += sinv[i, a, c] * t[c]
+        z[b + _SLOT_V[a]] = s
+        z[b + _SLOT_P[a]] = r[b + _SLOT_P[a]] + gamma * s
+
+
 @_jit
 def block_schur_factor(blocks, gamma):
     """(S^-1 (n, 6, 6), gamma J_vp (n, 6, 6)) of the blocks (n, 12, 12) (see above)."""
@@ -894,79 +1232,103 @@ def block_schur_factor(blocks, gamma):
     sinv = np.empty((n, 6, 6))
     cvp = np.empty((n, 6, 6))
     S = np.empty((6, 6))
-    g2 = gamma * gamma
     for i in range(n):
-        for r in range(6):
-            vr = _SLOT_V[r]
-            for c in range(6):
-                jvp = blocks[i, vr, _SLOT_P[c]]
-                cvp[i, r, c] = gamma * jvp
-                S[r, c] = (1.0 if r == c else 0.0) - gamma * blocks[i, vr, _SLOT_V[c]] - g2 * jvp
-        _inv6(S, sinv[i])
+        _schur_factor_one(blocks, i, gamma, S, sinv, cvp)
     return sinv, cvp
 
 
 @_jit
 def block_schur_apply(sinv, cvp, gamma, r, z):
     """z (12 n,) = blockdiag(I - gamma J_ii)^-1 r (12 n,) from :func:`block_schur_factor`."""
-    n = sinv.shape[0]
     t = np.empty(6)
-    for i in range(n):
-        b = 12 * i
-        for a in range(6):
-            s = r[b + _SLOT_V[a]]
-            for c in range(6):
-                s += cvp[i, a, c] * r[b + _SLOT_P[c]]
-            t[a] = s
-        for a in range(6):
-            s = 0.0
-            for c in range(6):
-                s += sinv[i, a, c] * t[c]
-            z[b + _SLOT_V[a]] = s
-            z[b + _SLOT_P[a]] = r[b + _SLOT_P[a]] + gamma * s
+    for i in range(sinv.shape[0]):
+        _schur_apply_one(sinv, cvp, gamma, r, z, i, t)
+
+
+@_pjit
+def block_schur_factor_par(blocks, gamma):
+    """:func:`block_schur_factor` on numba's threads (bitwise the same)."""
+    n = blocks.shape[0]
+    sinv = np.empty((n, 6, 6))
+    cvp = np.empty((n, 6, 6))
+    S = np.empty((n, 6, 6))
+    for i in nb.prange(n):
+        _schur_factor_one(blocks, i, gamma, S[i], sinv, cvp)
+    return sinv, cvp
+
+
+@_pjit
+def block_schur_apply_par(sinv, cvp, gamma, r, z):
+    """:func:`block_schur_apply` on numba's threads (bitwise the same)."""
+    n = sinv.shape[0]
+    t = np.empty((n, 6))
+    for i in nb.prange(n):
+        _schur_apply_one(sinv, cvp, gamma, r, z, i, t[i])
 
 
 # -- clearances ----------------------------------------------------------------------------------
+@_inline
+def _body_gaps(x, base, r, eta, oc, ro):
+    """(smallest wall gap, its wall 0..5, smallest obstacle gap (inf if none), its obstacle)
+    of the body at x[base:base + 3] with radius r."""
+    wall = np.inf
+    wall_at = -1
+    for a in range(3):
+        p = x[base + a]
+        for side in range(2):
+            g = p - r if side == 0 else eta[a] - p - r
+            if g < wall:
+                wall = g
+                wall_at = a + 3 * side
+    obstacle = np.inf
+    obstacle_at = -1
+    for o in range(oc.shape[0]):
+        h2 = 0.0
+        for a in range(3):
+            t = x[base + a] - oc[o, a]
+            h2 += t * t
+        g = np.sqrt(h2) - r - ro[o]
+        if g < obstacle:
+            obstacle = g
+            obstacle_at = o
+    return wall, wall_at, obstacle, obstacle_at
+
+
+@_inline
+def _pair_gap(x, i, j, off, reach):
+    """Surface gap of the bodies at x[12 i + off] and x[12 j + off] (radii summing to reach)."""
+    h2 = 0.0
+    for a in range(3):
+        t = x[12 * i + off + a] - x[12 * j + off + a]
+        h2 += t * t
+    return np.sqrt(h2) - reach
+
+
 @_jit
-def _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs):
+def _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v):
     """Smallest gap of each kind (6,) in the order of metrics.CLEARANCE_KINDS (inf if none),
     and where it is (6, 2): (body pair i, wall index 0..5 / obstacle / other pair j)."""
     out = np.full(6, np.inf)
     where = np.full((6, 2), -1, dtype=np.int64)
-    q = oc.shape[0]
     for i in range(n):
         for body in range(2):
-            off = 0 if body == 0 else 6
             r = rp[i] if body == 0 else rv[i]
-            for a in range(3):
-                p = x[12 * i + off + a]
-                for side in range(2):
-                    g = p - r if side == 0 else eta[a] - p - r
-                    if g < out[3 * body]:
-                        out[3 * body] = g
-                        where[3 * body, 0] = i
-                        where[3 * body, 1] = a + 3 * side
-            for o in range(q):
-                h2 = 0.0
-                for a in range(3):
-                    t = x[12 * i + off + a] - oc[o, a]
-                    h2 += t * t
-                g = np.sqrt(h2) - r - ro[o]
-                if g < out[3 * body + 1]:
-                    out[3 * body + 1] = g
-                    where[3 * body + 1, 0] = i
-                    where[3 * body + 1, 1] = o
-    for k in range(pairs.shape[0]):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        for body in range(2):
-            off = 0 if body == 0 else 6
-            reach = rp[i] + rp[j] if body == 0 else rv[i] + rv[j]
-            h2 = 0.0
-            for a in range(3):
-                t = x[12 * i + off + a] - x[12 * j + off + a]
-                h2 += t * t
-            g = np.sqrt(h2) - reach
+            wall, wall_at, obstacle, obstacle_at = _body_gaps(x, 12 * i + 6 * body, r, eta, oc, ro)
+            if wall < out[3 * body]:
+                out[3 * body] = wall
+                where[3 * body, 0] = i
+                where[3 * body, 1] = wall_at
+            if obstacle < out[3 * body + 1]:
+                out[3 * body + 1] = obstacle
+                where[3 * body + 1, 0] = i
+                where[3 * body + 1, 1] = obstacle_at
+    for body in range(2):
+        pairs = pairs_u if body == 0 else pairs_v
+        radius = rp if body == 0 else rv
+        for k in range(pairs.shape[0]):
+            i = pairs[k, 0]
+            j = pairs[k, 1]
+            g = _pair_gap(x, i, j, 6 * body, radius[i] + radius[j])
             if g < out[3 * body + 2]:
                 out[3 * body + 2] = g
                 where[3 * body + 2, 0] = i
@@ -974,14 +1336,40 @@ def _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs):
     return out, where
 
 
-@_jit
-def _gaps(x, n, rp, rv, eta, oc, ro, pairs):
-    return _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs)[0]
+@_pjit
+def _min_gap_par(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v):
+    """The smallest of :func:`_gaps` on numba's threads (the same number: a minimum is exact)."""
+    chunks = 2 * PAIR_CHUNKS
+    best = np.full(2 * n + chunks, np.inf)
+    for row in nb.prange(2 * n):
+        i = row % n
+        body = row // n
+        r = rp[i] if body == 0 else rv[i]
+        wall, _, obstacle, _ = _body_gaps(x, 12 * i + 6 * body, r, eta, oc, ro)
+        best[row] = min(wall, obstacle)
+    for c in nb.prange(chunks):
+        body = c % 2
+        pairs = pairs_u if body == 0 else pairs_v
+        radius = rp if body == 0 else rv
+        K = pairs.shape[0]
+        part = c // 2
+        g = np.inf
+        for k in range(part * K // PAIR_CHUNKS, (part + 1) * K // PAIR_CHUNKS):
+            i = pairs[k, 0]
+            j = pairs[k, 1]
+            g = min(g, _pair_gap(x, i, j, 6 * body, radius[i] + radius[j]))
+        best[2 * n + c] = g
+    return best.min()
 
 
 @_jit
-def _min_gap(x, n, rp, rv, eta, oc, ro, pairs):
-    return _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs)[0].min()
+def _gaps(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v):
+    return _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v)[0]
+
+
+@_jit
+def _min_gap(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v):
+    return _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v)[0].min()
 
 
 @_jit
@@ -1011,7 +1399,7 @@ def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze,
                 s -= delta[bi, a] * v * v
         rate[k] = r
         diss[k] = s
-        gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr[0])
+        gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr[0], pr[2])
     return parts, rate, diss, gaps
 
 
@@ -1022,13 +1410,18 @@ class Kernels:
     params: the scenario's :class:`~uavland.scenario.Params`; law: "exact" or "paper";
     interaction_radius: None (all pairs interact, the paper) or R in metres: two bodies
     whose centres are farther apart than R feel no mutual repulsion, with the term faded out
-    smoothly from ``cut_start * R`` to R (see the module docstring).
+    smoothly from ``cut_start * R`` to R (see the module docstring). threaded: run the RHS,
+    block Jacobian, preconditioner and checks on numba's threads (``NUMBA_NUM_THREADS``); None
+    does so with an interaction radius from ``PARALLEL_MIN_N`` pairs. The threaded RHS adds the
+    pair terms in a fixed chunk order: the same to the last bit on any thread count, equal to
+    the serial one to rounding.
     """
 
     params: Params
     law: str = "exact"
     interaction_radius: float | None = None
     cut_start: float = 0.5
+    threaded: bool | None = None
 
     def __post_init__(self):
         if self.law not in LAW_CODES:
@@ -1057,7 +1450,8 @@ class Kernels:
         R = self.interaction_radius
         if R is None:
             self.cut = np.array([-1.0, -1.0])
-            self._all = self._with_gains(_all_pairs(self.n))
+            every = _all_pairs(self.n)
+            self._all = self._with_gains(every, every)
         else:
             R = float(R)
             if not (np.isfinite(R) and R > 0):
@@ -1074,52 +1468,72 @@ class Kernels:
         self._list = None
         self._verlet_lists: dict = {}
         self.list_builds = 0
+        # numba threads for the RHS, the block Jacobian and preconditioner, the event and the
+        # Verlet checks (see _rhs_into_par); by default with a cut from PARALLEL_MIN_N pairs
+        if self.threaded is None:
+            self.threaded = R is not None and self.n >= PARALLEL_MIN_N
+        elif self.threaded and R is None:
+            raise ValueError("threaded: the threaded kernels need an interaction_radius")
+        self._chunks = np.empty((PAIR_CHUNKS, self.n, 8)) if self.threaded else None
+        self._merged = None  # the threaded RHS's one list of both kinds (see _rhs_into_par)
+        self._jac_chunks = None
 
-    def _with_gains(self, idx: np.ndarray):
-        """(idx (K, 2), UAV gains (K, 2), platform gains (K, 2)): contiguous per-pair gains."""
+    def _with_gains(self, uav: np.ndarray, platform: np.ndarray):
+        """(UAV pairs, their (zeta_ij, zeta_ji), platform pairs, their (psi_ij, psi_ji),
+        zeta^T, psi^T): the pair lists with contiguous per-pair gains (the transposes only
+        without a cut, for the all-pairs loop)."""
         zeta, psi = self._args[10], self._args[11]
-        gu, gv = _gather_gains(zeta, psi, idx)
         if self.interaction_radius is None:
             zt = np.ascontiguousarray(zeta.T, dtype=float)
             pt = np.ascontiguousarray(psi.T, dtype=float)
         else:
             zt = pt = np.zeros((1, 1))
-        return idx, gu.reshape(-1, 2), gv.reshape(-1, 2), zt, pt
+        return uav, _gather_gain(zeta, uav), platform, _gather_gain(psi, platform), zt, pt
 
     # the pairs that interact at state x: all of them, or the neighbours within R
     def pairs(self, x: np.ndarray):
-        """(pairs (K, 2) i < j, their UAV and platform gains (K, 2) each) that may interact.
+        """The pairs (i < j) that may interact at x, per body kind, with their gains (see
+        :meth:`_with_gains`): all pairs, or with a cut a Verlet list per kind.
 
-        With a cut, a Verlet list: every pair whose UAVs or platforms were closer than
-        R + skin when the list was built, rebuilt once any body has moved skin / 2 since; the
-        terms of listed pairs beyond R are exactly zero, so the result is exact.
+        The Verlet list of a kind holds the pairs of its bodies (UAVs, or platforms) closer
+        than R + skin when it was built, and is rebuilt once any body has moved skin / 2
+        since; the terms of listed pairs beyond R are exactly zero, so the result is exact.
         """
         if self._all is not None:
             return self._all
-        idx, fresh = self._verlet(x, "cut", self.interaction_radius, self._skin)
+        lists, fresh = self._verlet(x, "cut", self.interaction_radius, self._skin)
         if fresh or self._list is None:
-            self._list = self._with_gains(idx)
+            self._list = self._with_gains(*lists)
+            self._merged = None
         return self._list
 
-    def _verlet(self, x: np.ndarray, key: str, radius: float, skin: float):
-        """(pairs (K, 2) whose UAVs or platforms may be closer than radius at x, rebuilt?).
+    def merged_pairs(self, x: np.ndarray):
+        """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains."""
+        self.pairs(x)
+        if self._merged is None:
+            idx, mask = _merge_pairs(self._list[0], self._list[2], self.n)
+            self._merged = (idx, mask, _gather_gains4(self._args[10], self._args[11], idx))
+        return self._merged
 
-        The list holds the pairs closer than radius + skin where it was built and is kept
-        until some body has moved skin / 2 from there: until then no pair outside it can
-        have come within radius.
+    def _verlet(self, x: np.ndarray, key: str, radius: float, skin: float):
+        """((UAV pairs, platform pairs) (K, 2) each that may be closer than radius at x,
+        rebuilt?).
+
+        The lists hold the pairs closer than radius + skin where they were built and are
+        kept until some body has moved skin / 2 from there: until then no pair outside them
+        can have come within radius.
         """
         x = np.asarray(x, dtype=float)
         held = self._verlet_lists.get(key)
-        if held is not None and _max_move2(x, held[1]) < (0.5 * skin) ** 2:
+        moved = _max_move2_par if self.threaded else _max_move2
+        if held is not None and moved(x, held[1]) < (0.5 * skin) ** 2:
             return held[0], False
         blocks = x.reshape(self.n, 4, 3)
         reach = radius + skin
-        uav = neighbour_pairs(blocks[:, 0], reach)
-        plat = neighbour_pairs(blocks[:, 2], reach)
-        idx = _union_pairs(uav, plat, self.n)
-        self._verlet_lists[key] = (idx, x.copy())
+        lists = (neighbour_pairs(blocks[:, 0], reach), neighbour_pairs(blocks[:, 2], reach))
+        self._verlet_lists[key] = (lists, x.copy())
         self.list_builds += 1
-        return idx, True
+        return lists, True
 
     def force(self, x: np.ndarray) -> np.ndarray:
         """The law's f, shape (2 n, 3)."""
@@ -1131,7 +1545,11 @@ class Kernels:
         x = np.asarray(x, dtype=float)
         if out is None:
             out = np.empty_like(x)
-        _rhs_into(x, out, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
+        if self.threaded:
+            head = (x, out, self.n, self.code, self.delta, *self._args[:10])
+            _rhs_into_par(*head, self.merged_pairs(x), self.cut, self._chunks)
+        else:
+            _rhs_into(x, out, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
         return out
 
     def bound(self):
@@ -1145,7 +1563,8 @@ class Kernels:
             return self.rhs, self.jacobian, self.event_gap
         head = (self.n, self.code, self.delta)
         rest = (*self._args, self._all, self.cut)
-        gap_args = (self.n, *self._gap_args(), _all_pairs(self.n))
+        every = _all_pairs(self.n)
+        gap_args = (self.n, *self._gap_args(), every, every)
         rhs_into, jac_into, min_gap, cap = _rhs_into, _dense_jac_into, _min_gap, EVENT_GAP_CAP
 
         def rhs(x, out):
@@ -1189,12 +1608,26 @@ class Kernels:
     def block_jacobian(self, x: np.ndarray) -> np.ndarray:
         """Per-pair diagonal 12 x 12 blocks (n, 12, 12) of the closed-loop Jacobian."""
         x = np.asarray(x, dtype=float)
+        if self.threaded:
+            if self._jac_chunks is None:
+                self._jac_chunks = np.empty((PAIR_CHUNKS, self.n, 2, 2, 3, 3))
+            head = (x, self.n, self.code, self.delta, *self._args[:10])
+            return _block_jac_par(*head, self.pairs(x), self.cut, self._jac_chunks)
         return _block_jac(x, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
+
+    def block_preconditioner(self, blocks: np.ndarray, gamma: float):
+        """(I - gamma J_ii)^-1 of the blocks (n, 12, 12) as an apply(r, z) function."""
+        if self.threaded:
+            sinv, cvp = block_schur_factor_par(blocks, gamma)
+            return lambda r, z: block_schur_apply_par(sinv, cvp, gamma, r, z)
+        sinv, cvp = block_schur_factor(blocks, gamma)
+        return lambda r, z: block_schur_apply(sinv, cvp, gamma, r, z)
 
     def min_gap(self, x: np.ndarray) -> float:
         """The smallest surface gap (m) of state x (walls, obstacles, other bodies)."""
         x = np.asarray(x, dtype=float)
-        return float(_min_gap(x, self.n, *self._gap_args(), self.pairs(x)[0]))
+        pr = self.pairs(x)
+        return float(_min_gap(x, self.n, *self._gap_args(), pr[0], pr[2]))
 
     def event_gap(self, x: np.ndarray) -> float:
         """min(smallest surface gap, EVENT_GAP_CAP): the solvers' collision root function.
@@ -1207,21 +1640,24 @@ class Kernels:
         x = np.asarray(x, dtype=float)
         if self.n <= 64:  # all pairs are cheaper than building a cell list
             if self._small_pairs is None:
-                self._small_pairs = _all_pairs(self.n)
-            idx = self._small_pairs
+                self._small_pairs = (_all_pairs(self.n),) * 2
+            lists = self._small_pairs
         else:
-            idx = self._verlet(x, "event", self._max_reach + EVENT_GAP_CAP, EVENT_SKIN)[0]
-        return min(_min_gap(x, self.n, *self._gap_args(), idx), EVENT_GAP_CAP)
+            lists = self._verlet(x, "event", self._max_reach + EVENT_GAP_CAP, EVENT_SKIN)[0]
+        smallest = _min_gap_par if self.threaded else _min_gap
+        return min(smallest(x, self.n, *self._gap_args(), *lists), EVENT_GAP_CAP)
 
     def gaps(self, x: np.ndarray) -> np.ndarray:
         """Smallest gap of each clearance kind, (6,), order of metrics.CLEARANCE_KINDS."""
         x = np.asarray(x, dtype=float)
-        return _gaps(x, self.n, *self._gap_args(), self.pairs(x)[0])
+        pr = self.pairs(x)
+        return _gaps(x, self.n, *self._gap_args(), pr[0], pr[2])
 
     def gaps_where(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gaps` and where each smallest gap is, (6, 2) (see ``_gaps_arg``)."""
         x = np.asarray(x, dtype=float)
-        return _gaps_arg(x, self.n, *self._gap_args(), self.pairs(x)[0])
+        pr = self.pairs(x)
+        return _gaps_arg(x, self.n, *self._gap_args(), pr[0], pr[2])
 
     def _gap_args(self):
         rp, rv, _, eta, oc, ro = self._args[:6]
