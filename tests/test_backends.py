@@ -98,8 +98,9 @@ def test_backend_reports_a_wall_strike(solver):
 
 def test_default_backend_cost_on_table1(paper):
     """Bounds 1.3x the measured cost (cvode-dense: 1962 steps, 2171 RHS, 34 Jacobians, exact
-    law). A fall-back to a difference-quotient Jacobian adds 24 RHS calls per Jacobian (about
-    +820) and fails the nfev bound; a looser step control fails the step bound."""
+    law; 1937, 2142, 34 since the wall and obstacle terms take one division). A fall-back to
+    a difference-quotient Jacobian adds 24 RHS calls per Jacobian (about +820) and fails the
+    nfev bound; a looser step control fails the step bound."""
     r = uavland.simulate(paper)
     assert r.stats.solver == "cvode"
     assert r.stats.steps <= 2550
