@@ -280,3 +280,13 @@ def test_threaded_run_matches_the_serial_run():
     assert np.all(np.abs(a.y[-1] - b.y[-1]) <= 100 * scale)
     L = np.array([Kernels(sc.params, interaction_radius=50.0).lyapunov(y) for y in b.y])
     assert np.max(np.diff(L)) <= 1e-8 * L[0]
+
+
+def test_threads_switch_on_with_a_cut_from_parallel_min_n():
+    from uavland.model.kernels import PARALLEL_MIN_N
+
+    big = uavland.scenarios.random(PARALLEL_MIN_N, 0, seed=1).params
+    small = uavland.scenarios.random(PARALLEL_MIN_N - 1, 0, seed=1).params
+    assert Kernels(big, interaction_radius=60.0).threaded
+    assert not Kernels(big).threaded  # all pairs: the serial all-pairs loop
+    assert not Kernels(small, interaction_radius=60.0).threaded
