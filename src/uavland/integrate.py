@@ -116,14 +116,17 @@ def contact_from_kernels(model, x: np.ndarray) -> Contact:
     return Contact(other_kind, f"{body_kind} {i}", f"{other_kind} {j}", value)
 
 
-def just_before_contact(t_hit: float, t_lo: float, state_at, gap) -> tuple[float, np.ndarray]:
-    """(t, state_at(t)) for the latest t in [t_lo, t_hit] tried whose gap is not exactly 0.
+def just_before_contact(
+    t_hit: float, x_hit: np.ndarray, t_lo: float, state_at, gap
+) -> tuple[float, np.ndarray]:
+    """(t, x): (t_hit, x_hit) if its gap is not exactly 0, else the latest state_at(t) tried
+    in [t_lo, t_hit] whose gap is not.
 
     Exactly touching gives L = inf, so a run stopped at a contact reports a state just
     before it. Steps back from t_hit by 1, 2, 4 ... ulps of t_hit: a position changes by
     less than one of its own ulps per ulp of t when the speed is below |x| / |t|.
     """
-    t, x = t_hit, state_at(t_hit)
+    t, x = t_hit, x_hit
     back = np.spacing(t_hit)
     while gap(x) == 0.0 and t_hit - back >= t_lo:
         t = t_hit - back
@@ -302,7 +305,9 @@ def _integrate_scipy(
                 xtol=1e-12,
                 rtol=1e-12,
             )
-            contact_time, x_hit = just_before_contact(contact_time, t_old, dense, gap)
+            contact_time, x_hit = just_before_contact(
+                contact_time, dense(contact_time), t_old, dense, gap
+            )
             contact = (
                 find_contact(x_hit, params) if model is None else contact_from_kernels(model, x_hit)
             )

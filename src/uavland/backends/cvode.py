@@ -206,7 +206,7 @@ def _output(run: dict, model: Kernels, nfev: int, njev: int):
         t_hit, x_hit = float(t[-1]), y[-1]
         if dense is not None:  # exactly touching gives L = inf: report a state just before
             t_lo = float(t[-2]) if t.size > 1 else 0.0
-            t_hit, x_hit = just_before_contact(t_hit, t_lo, dense, model.min_gap)
+            t_hit, x_hit = just_before_contact(t_hit, x_hit, t_lo, dense, model.min_gap)
             t, y = t.copy(), y.copy()
             t[-1], y[-1] = t_hit, x_hit
             if run["steps_t"] is not None:

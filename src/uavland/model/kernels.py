@@ -642,26 +642,11 @@ def _merge_pairs(uav, platform, n):
 
 
 @_pjit
-def _gather_gains4(zeta, psi, idx):
-    """(zeta_ij, zeta_ji, psi_ij, psi_ji) (K, 4) of the pairs idx (K, 2)."""
-    K = idx.shape[0]
-    out = np.empty((K, 4))
-    for k in nb.prange(K):
-        i = idx[k, 0]
-        j = idx[k, 1]
-        out[k, 0] = zeta[i, j]
-        out[k, 1] = zeta[j, i]
-        out[k, 2] = psi[i, j]
-        out[k, 3] = psi[j, i]
-    return out
-
-
-@_pjit
 def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, buf):
     """:func:`_rhs_into` with an interaction radius, on numba's threads.
 
     pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs` and
-    :func:`_gather_gains4`; buf (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed
+    :func:`_gather_gain`; buf (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed
     pair does both of its kinds in one visit, and row i of buf holds both bodies of pair i,
     which keeps the memory traffic low (measured 1.5 ms against 1.9 ms for the pair terms of
     one list per kind at n = 10,000)."""
@@ -1512,7 +1497,9 @@ class Kernels:
         self.pairs(x)
         if self._merged is None:
             idx, mask = _merge_pairs(self._list[0], self._list[2], self.n)
-            self._merged = (idx, mask, _gather_gains4(self._args[10], self._args[11], idx))
+            zeta, psi = self._args[10], self._args[11]
+            gains = np.hstack([_gather_gain(zeta, idx), _gather_gain(psi, idx)])
+            self._merged = (idx, mask, gains)
         return self._merged
 
     def _verlet(self, x: np.ndarray, key: str, radius: float, skin: float):
