@@ -187,11 +187,11 @@ def test_avoidance_gradient_and_jacobian_match_finite_differences(law_name):
     np.testing.assert_allclose(hess, hess.transpose(1, 0, 3, 2), rtol=0, atol=64 * 2.2e-16 * scale)
 
 
-def test_avoidance_runs_on_the_numpy_model_and_keeps_the_lyapunov_identity():
+def test_avoidance_on_the_numpy_model_keeps_the_lyapunov_identity():
+    """The numpy reference path (a user-defined law: no compiled kernel, so radau); the
+    compiled kernels with the option are tested in tests/test_kappa_kernels.py."""
     sc = with_avoidance(crossing_pair(uav_velocity=(0.0, 0.0, 0.0), delta=20.0))
-    with pytest.raises(ValueError, match="avoid_other_platforms"):
-        Kernels(sc.params)
-    r = uavland.simulate(sc, t_end=20.0)
+    r = uavland.simulate(sc, t_end=20.0, law=UserExact())
     assert r.stats.solver == "radau"  # the documented rule: no compiled kernel -> radau
     assert r.status is not uavland.Status.COLLISION
     assert np.all(np.diff(r.lyapunov) <= r.rtol * r.lyapunov[0])
@@ -204,11 +204,3 @@ def test_overfly_collides_without_avoidance():
     r = uavland.simulate(uavland.scenarios.overfly(avoid_other_platforms=False), t_end=20.0)
     assert r.status is uavland.Status.COLLISION
     assert r.message.startswith("uav 0 touched platform 1 at t = 3.65")
-
-
-@pytest.mark.slow
-def test_overfly_lands_with_avoidance():
-    r = uavland.simulate(uavland.scenarios.overfly())
-    assert r.status is uavland.Status.LANDED
-    assert r.metrics.min_clearance["uav_platform"] == pytest.approx(2.19, abs=0.01)
-    assert r.metrics.lyapunov_max_rise <= r.rtol * r.lyapunov[0]

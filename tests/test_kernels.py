@@ -244,7 +244,7 @@ def test_threaded_rhs_is_the_same_on_any_thread_count(threaded_case):
 def test_merged_pair_list_is_the_union_of_both_kinds(threaded_case):
     _, x, _, threaded = threaded_case
     uav, _, platform = threaded.pairs(x)[:3]
-    idx, mask, gains = threaded.merged_pairs(x)
+    idx, mask, gains = threaded.merged_pairs(x)[:3]
     both = {tuple(p) for p in uav} | {tuple(p) for p in platform}
     assert len(idx) == len(both) and {tuple(p) for p in idx} == both
     in_uav = {tuple(p) for p in uav}

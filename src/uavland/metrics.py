@@ -133,9 +133,7 @@ def compiled_diagnostics(y: np.ndarray, model: Kernels) -> TrajectoryDiagnostics
     y = np.ascontiguousarray(np.atleast_2d(y), dtype=float)
     parts, rate, diss, gaps = model.diagnostics(y)
     gaps = np.where(np.isfinite(gaps), gaps, np.nan)
-    # the kernels' parts stop before uav_platforms (avoid_other_platforms, never on there)
-    breakdown = {key: parts[:, k].copy() for k, key in enumerate(pt.BREAKDOWN_KEYS[:8])}
-    breakdown["uav_platforms"] = np.zeros(parts.shape[0])
+    breakdown = {key: parts[:, k].copy() for k, key in enumerate(pt.BREAKDOWN_KEYS)}
     clearance = {kind: gaps[:, k].copy() for k, kind in enumerate(CLEARANCE_KINDS)}
     return TrajectoryDiagnostics(parts.sum(axis=1), rate, diss, breakdown, clearance)
 

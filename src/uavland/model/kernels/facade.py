@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavland.model.control import ExactGradientLaw, PaperLaw, RelativeLaw
-from uavland.model.kernels.bundles import PLATFORM, UAV, ModelArrays, pair_list
+from uavland.model.kernels.bundles import CROSS, CROSS_GAIN, PLATFORM, UAV, ModelArrays, pair_list
 from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into
 from uavland.model.kernels.gaps import _diagnostics, _gaps, _gaps_arg, _min_gap, _min_gap_par
 from uavland.model.kernels.jacobian import _block_jac, _block_jac_par, _dense_jac_into, _force_jac
@@ -62,10 +62,6 @@ class Kernels:
     threaded: bool | None = None
 
     def __post_init__(self):
-        if self.params.kappa is not None:
-            raise ValueError(
-                "avoid_other_platforms: not in the compiled kernels yet; the numpy model runs it"
-            )
         if self.law not in LAW_CODES:
             raise ValueError(f"law: no compiled kernel for {self.law!r}; one of {list(LAW_CODES)}")
         p = self.params
@@ -95,14 +91,17 @@ class Kernels:
             zeta=c(p.zeta, dtype=float),
             psi=c(p.psi, dtype=float),
         )
+        # avoid_other_platforms (not the paper): kappa_ij of UAV i against platform j != i,
+        # carried by the pair lists' CROSS slots (empty when None, so those loops do nothing)
+        self._kappa = None if p.kappa is None else c(p.kappa, dtype=float)
         self._small_pairs = None
         self._max_reach = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
         R = self.interaction_radius
         if R is None:
             self.cut = np.array([-1.0, -1.0])
             every = _all_pairs(self.n)
-            self._all = self._with_gains(every, every)
             self._all_cross = _all_cross(self.n)
+            self._all = self._with_gains(every, every, self._all_cross)
         else:
             R = float(R)
             if not (np.isfinite(R) and R > 0):
@@ -130,18 +129,27 @@ class Kernels:
         self._merged = None  # the threaded RHS's one list of both kinds (see _rhs_into_par)
         self._jac_chunks = None
 
-    def _with_gains(self, uav: np.ndarray, platform: np.ndarray) -> tuple:
+    def _with_gains(self, uav: np.ndarray, platform: np.ndarray, cross: np.ndarray) -> tuple:
         """The pair list (slots in :mod:`~uavland.model.kernels.bundles`) with contiguous
-        per-pair gains; the transposes zeta^T, psi^T only without a cut (all-pairs loop)."""
+        per-pair gains; the transposes zeta^T, psi^T only without a cut (all-pairs loop);
+        the (UAV i, platform j != i) pairs ``cross`` (K, 2) and their kappa_ij only with
+        avoid_other_platforms (else an empty CROSS slot)."""
         zeta, psi = self._args.zeta, self._args.psi
         if self.interaction_radius is None:
             zt = np.ascontiguousarray(zeta.T, dtype=float)
             pt = np.ascontiguousarray(psi.T, dtype=float)
         else:
             zt = pt = np.zeros((1, 1))
+        if self._kappa is None:
+            cross = np.zeros((0, 2), dtype=np.int64)
+            kappa = np.zeros(0)
+        else:
+            cross = np.ascontiguousarray(cross, dtype=np.int64)
+            kappa = np.ascontiguousarray(self._kappa[cross[:, 0], cross[:, 1]])
         return pair_list(
-            uav, _gather_gain(zeta, uav), platform, _gather_gain(psi, platform), zt, pt
-        )
+            uav, _gather_gain(zeta, uav), platform, _gather_gain(psi, platform), zt, pt,
+            cross, kappa,
+        )  # fmt: skip
 
     # the pairs that interact at state x: all of them, or the neighbours within R
     def pairs(self, x: np.ndarray):
@@ -156,19 +164,20 @@ class Kernels:
             return self._all
         lists, fresh = self._verlet(x, "cut", self.interaction_radius, self._skin)
         if fresh or self._list is None:
-            self._list = self._with_gains(*lists[:2])
+            self._list = self._with_gains(*lists)
             self._cross = lists[2]
             self._merged = None
         return self._list
 
     def merged_pairs(self, x: np.ndarray):
-        """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains."""
-        self.pairs(x)
+        """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains, and the
+        list's CROSS slots (avoid_other_platforms)."""
+        pl = self.pairs(x)
         if self._merged is None:
-            idx, mask = _merge_pairs(self._list[UAV], self._list[PLATFORM], self.n)
+            idx, mask = _merge_pairs(pl[UAV], pl[PLATFORM], self.n)
             zeta, psi = self._args.zeta, self._args.psi
             gains = np.hstack([_gather_gain(zeta, idx), _gather_gain(psi, idx)])
-            self._merged = (idx, mask, gains)
+            self._merged = (idx, mask, gains, pl[CROSS], pl[CROSS_GAIN])
         return self._merged
 
     def cross(self, x: np.ndarray) -> np.ndarray:
@@ -253,11 +262,10 @@ class Kernels:
 
     def breakdown(self, x: np.ndarray) -> dict[str, float]:
         """L split into the parts of ``BREAKDOWN_KEYS`` (as potentials.lyapunov_breakdown)."""
-        # the last part, uav_platforms (avoid_other_platforms), is never on in the kernels
-        return dict(zip(BREAKDOWN_KEYS, [*self._parts(x).tolist(), 0.0], strict=True))
+        return dict(zip(BREAKDOWN_KEYS, self._parts(x).tolist(), strict=True))
 
     def _parts(self, x: np.ndarray) -> np.ndarray:
-        """(8,) the parts of L (L_rel for the relative law) at x."""
+        """(9,) the parts of L (L_rel for the relative law) at x, in ``BREAKDOWN_KEYS`` order."""
         x = np.ascontiguousarray(x, dtype=float)
         parts = _force(x, self.n, 0, *self._args, self.pairs(x), self.cut)[1]
         if self.law == "relative":
@@ -377,7 +385,7 @@ class Kernels:
         return rp, rv, eta, oc, ro
 
     def diagnostics(self, Y: np.ndarray):
-        """(parts (T, 8), rate (T,), dissipation (T,), gaps (T, 8)) for states Y (T, 12 n)."""
+        """(parts (T, 9), rate (T,), dissipation (T,), gaps (T, 8)) for states Y (T, 12 n)."""
         Y = np.ascontiguousarray(Y, dtype=float)
         if self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
@@ -403,9 +411,5 @@ def compiled_model(params: Params, law, interaction_radius: float | None = None)
             raise ValueError(
                 "interaction_radius: only the built-in 'exact', 'paper' and 'relative' laws"
             )
-        return None
-    if params.kappa is not None:  # avoid_other_platforms: the numpy model only (for now)
-        if interaction_radius is not None:
-            raise ValueError("interaction_radius: not with avoid_other_platforms (numpy model)")
         return None
     return Kernels(params, law.name, interaction_radius)

@@ -1,4 +1,9 @@
-"""The law's f and the closed-loop RHS on one thread; L and its breakdown come with f."""
+"""The law's f and the closed-loop RHS on one thread; L and its breakdown come with f.
+
+L's parts are the 9 of ``BREAKDOWN_KEYS``: the two attractions, the six families of eq. (14)
+(index 2 + 3 body + {0 walls, 1 obstacles, 2 pairs}) and, at index 8, the avoid_other_platforms
+terms Gp_i kappa_ij / Mpv_ij (zero with the option off, the paper).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,16 @@ import numba as nb
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit
-from uavland.model.kernels.bundles import PLATFORM, PLATFORM_GAIN, PSI_T, UAV, UAV_GAIN, ZETA_T
+from uavland.model.kernels.bundles import (
+    CROSS,
+    CROSS_GAIN,
+    PLATFORM,
+    PLATFORM_GAIN,
+    PSI_T,
+    UAV,
+    UAV_GAIN,
+    ZETA_T,
+)
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.shaping import _shape_owner
 
@@ -132,9 +146,54 @@ def _pair_forces(x, n, law, body, radius, pl, cut, G, A, f, parts):
     parts[4 + 3 * body] += total
 
 
+@_inline
+def _cross_term(x, law, i, j, c, reach, G_i, cut):
+    """The avoid_other_platforms term c Gp_i phi(Mpv_ij) of UAV i against platform j != i
+    (not the paper): (c phi, w, d0, d1, d2) with Delta = p_i - v_j = (d0, d1, d2) and w the
+    weight of the H gradient, f_UAV i += w Delta (times m = 2 for the printed law, which
+    pushes the owner only) and, for the exact law, f_platform j -= w Delta. phi = 0 and w = 0
+    beyond the cut."""
+    bi = 12 * i
+    bj = 12 * j + 6
+    d0 = x[bi] - x[bj]
+    d1 = x[bi + 1] - x[bj + 1]
+    d2 = x[bi + 2] - x[bj + 2]
+    reach2 = reach * reach
+    M = 0.5 * (d0 * d0 + d1 * d1 + d2 * d2 - reach2)
+    phi, dphi, _ = _pair_phi(M, reach2, cut[0], cut[1])
+    w = c * G_i * dphi
+    if law != 0:
+        w *= 2.0
+    return c * phi, w, d0, d1, d2
+
+
+@_jit
+def _cross_forces(x, n, law, rp, rv, pl, cut, Gp, Ap, f, parts):
+    """The avoid_other_platforms terms Gp_i kappa_ij phi(Mpv_ij) of the pair list's CROSS
+    pairs, in place: their share of Ap (the weight of Gp_i's gradient), of f (UAV i, and for
+    the exact law platform j) and parts[8]. Nothing with the option off (an empty list)."""
+    cross = pl[CROSS]
+    gain = pl[CROSS_GAIN]
+    total = 0.0
+    for k in range(cross.shape[0]):
+        i = cross[k, 0]
+        j = cross[k, 1]
+        cphi, w, d0, d1, d2 = _cross_term(x, law, i, j, gain[k], rp[i] + rv[j], Gp[i], cut)
+        Ap[i] += cphi
+        total += cphi * Gp[i]
+        f[i, 0] += w * d0
+        f[i, 1] += w * d1
+        f[i, 2] += w * d2
+        if law == 0:
+            f[n + j, 0] -= w * d0
+            f[n + j, 1] -= w * d1
+            f[n + j, 2] -= w * d2
+    parts[8] += total
+
+
 @_jit
 def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut):
-    """f (2 n, 3) of the law (0 exact, 1 paper) at state x (12 n,); also L's parts (8,).
+    """f (2 n, 3) of the law (0 exact, 1 paper) at state x (12 n,); also L's parts (9,).
 
     ``pairs`` (K, 2) are the unordered pairs that interact (all of them without a cut);
     ``cut`` = (R_in^2, R^2), both <= 0 for no cut.
@@ -253,7 +312,7 @@ def _force_parts(
     """:func:`_force`; with_parts False skips the wall and obstacle shares of L's parts (a
     division per term the RHS does not need; f is bitwise the same either way)."""
     f = np.zeros((2 * n, 3))
-    parts = np.zeros(8)
+    parts = np.zeros(9)
     Ap = np.zeros(n)
     Av = np.zeros(n)
     Gp = np.empty(n)
@@ -292,6 +351,9 @@ def _force_parts(
     else:
         _pair_forces(x, n, law, 0, rp, pairs, cut, Gp, Ap, f, parts)
         _pair_forces(x, n, law, 1, rv, pairs, cut, Gv, Av, f, parts)
+    # avoid_other_platforms (not the paper): UAV i against platform j != i; no pairs when off
+    if pairs[CROSS].shape[0] > 0:
+        _cross_forces(x, n, law, rp, rv, pairs, cut, Gp, Ap, f, parts)
     for i in range(n):
         _owner_force(x, i, n, law, e, d, Ap, Av, f)
     return f, parts
@@ -327,7 +389,7 @@ def _rhs_row_relative(x, out, i, n, delta, g):
 
 @_jit
 def _relative_kinetic(x, n, parts):
-    """L's parts (8,) -> L_rel's: uav_attraction's 1/2 |u|^2 becomes 1/2 |u - w|^2 (in place)."""
+    """L's parts (9,) -> L_rel's: uav_attraction's 1/2 |u|^2 becomes 1/2 |u - w|^2 (in place)."""
     s = 0.0
     for i in range(n):
         for a in range(3):

@@ -187,10 +187,10 @@ def _relative_rate(x, n, delta, g):
 
 @_jit
 def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut, cr):
-    """Per sample: L parts (T, 8), dL/dt (T,), -sum(delta v^2) (T,), smallest gaps (T, 8);
+    """Per sample: L parts (T, 9), dL/dt (T,), -sum(delta v^2) (T,), smallest gaps (T, 8);
     cr: the (UAV i, platform j != i) pairs to check (see _gaps_arg)."""
     T = Y.shape[0]
-    parts = np.empty((T, 8))
+    parts = np.empty((T, 9))
     rate = np.empty(T)
     diss = np.empty(T)
     gaps = np.empty((T, 8))

@@ -6,7 +6,7 @@ import numba as nb
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit, _pjit
-from uavland.model.kernels.bundles import PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN
+from uavland.model.kernels.bundles import CROSS, CROSS_GAIN, PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.shaping import _shape_owner
 
@@ -208,7 +208,11 @@ def _force_jac(
     m = 1.0 if law == 0 else 2.0
     if not dense:
         _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag)
+        if pairs[CROSS].shape[0] > 0:  # avoid_other_platforms (empty list with it off)
+            _cross_blocks(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag)
         return diag, full
+    if pairs[CROSS].shape[0] > 0:
+        _cross_dense(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, full)
     for body in range(2):
         idx = pairs[UAV] if body == 0 else pairs[PLATFORM]
         gain = pairs[UAV_GAIN] if body == 0 else pairs[PLATFORM_GAIN]
@@ -353,6 +357,113 @@ def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag, part=0, 
                         diag[j, body, body, a, a] += cg1
 
 
+# -- avoid_other_platforms (not the paper): Gp_i kappa_ij phi(Mpv_ij), UAV i vs platform j != i --
+@_jit
+def _cross_dense(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, full):
+    """The CROSS terms' share of the dense df/dq full (2 n, 2 n, 3, 3), in place: the slot
+    formula (:func:`_term_jac`) with slots (UAV i, platform i) of Gp_i and platform j, the
+    other body of Mpv_ij; Delta = p_i - v_j, dH = (Delta, 0, -Delta), d2H the (UAV i,
+    platform j) difference pattern. The printed law pushes the owner only, m = 2 (as its pair
+    terms: :class:`uavland.model.control.PaperLaw`)."""
+    paper = law == 1
+    m = 1.0 if law == 0 else 2.0
+    slot_body = np.empty(3, dtype=np.int64)
+    dG = np.zeros((3, 3))
+    dGp = np.zeros((3, 3))
+    dH = np.zeros((3, 3))
+    d2G = np.zeros((3, 3))
+    d2H = np.zeros((3, 3))
+    hrow = np.zeros(3, dtype=np.bool_)
+    d2G[0, 0] = 1.0
+    d2G[0, 1] = -1.0
+    d2G[1, 0] = -1.0
+    d2G[1, 1] = 1.0
+    d2H[0, 0] = 1.0
+    d2H[0, 2] = -1.0
+    d2H[2, 0] = -1.0
+    d2H[2, 2] = 1.0
+    hrow[0] = True
+    if not paper:
+        hrow[1] = True
+        hrow[2] = True
+    cross = pairs[CROSS]
+    gain = pairs[CROSS_GAIN]
+    for k in range(cross.shape[0]):
+        i = cross[k, 0]
+        j = cross[k, 1]
+        slot_body[0] = i
+        slot_body[1] = n + i
+        slot_body[2] = n + j
+        h2 = 0.0
+        for a in range(3):
+            t = x[12 * i + a] - x[12 * j + 6 + a]
+            h2 += t * t
+            dH[0, a] = t
+            dH[2, a] = -t
+            dG[0, a] = e[i, a]
+            dG[1, a] = -e[i, a]
+            dGp[0, a] = e[i, a]
+            dGp[1, a] = -ep[i, a] if paper else -e[i, a]
+        reach2 = (rp[i] + rv[j]) ** 2
+        phi, dphi, ddphi = _pair_phi(0.5 * (h2 - reach2), reach2, cut[0], cut[1])
+        if phi == 0.0 and dphi == 0.0 and ddphi == 0.0:
+            continue
+        _term_jac(
+            diag, full, slot_body, 3, dG, dGp, dH, d2G, d2H, hrow,
+            gain[k], Gp[i], phi, dphi, ddphi, m, n,
+        )  # fmt: skip
+
+
+@_jit
+def _cross_blocks(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, part=0, parts=1):
+    """The CROSS terms' share of the per-pair diagonal blocks diag (n, 2, 2, 3, 3), in place
+    (chunk ``part`` of ``parts`` of the list): the slot formula for the blocks inside one
+    pair. Term (owner UAV i, platform j), Delta = p_i - v_j, slots P_i, V_i (of Gp_i), V_j:
+    (P_i, P_i) += c phi I + c phi' e Delta' + m (c phi' Delta e' + c G phi'' Delta Delta'
+    + c G phi' I); (P_i, V_i) += -c phi I - m c phi' Delta e'; (V_i, P_i) += -c phi I
+    + c phi' g Delta' (g = -e, printed -(p - v)); (V_i, V_i) += c phi I; exact law only:
+    (V_j, V_j) += c G phi'' Delta Delta' + c G phi' I (pair j's platform block). The blocks
+    that couple pair i with pair j are not in the per-pair blocks."""
+    m = 1.0 if law == 0 else 2.0
+    paper = law == 1
+    dl = np.empty(3)
+    cross = pairs[CROSS]
+    gain = pairs[CROSS_GAIN]
+    K = cross.shape[0]
+    for k in range(part * K // parts, (part + 1) * K // parts):
+        i = cross[k, 0]
+        j = cross[k, 1]
+        h2 = 0.0
+        for a in range(3):
+            dl[a] = x[12 * i + a] - x[12 * j + 6 + a]
+            h2 += dl[a] * dl[a]
+        reach2 = (rp[i] + rv[j]) ** 2
+        phi, dphi, ddphi = _pair_phi(0.5 * (h2 - reach2), reach2, cut[0], cut[1])
+        if phi == 0.0 and dphi == 0.0 and ddphi == 0.0:
+            continue
+        c = gain[k]
+        G = Gp[i]
+        cp = c * phi
+        c1 = c * dphi
+        cg1 = c * G * dphi
+        cg2 = c * G * ddphi
+        for a in range(3):
+            for b in range(3):
+                own = dl[a] * dl[b] * cg2
+                gpa = -ep[i, a] if paper else -e[i, a]
+                diag[i, 0, 0, a, b] += c1 * e[i, a] * dl[b] + m * (c1 * dl[a] * e[i, b] + own)
+                diag[i, 0, 1, a, b] -= m * c1 * dl[a] * e[i, b]
+                diag[i, 1, 0, a, b] += c1 * gpa * dl[b]
+                if not paper:
+                    diag[j, 1, 1, a, b] += own
+            diag[i, 0, 0, a, a] += cp + m * cg1
+            diag[i, 0, 1, a, a] -= cp
+            diag[i, 1, 0, a, a] -= cp
+            diag[i, 1, 1, a, a] += cp
+            if not paper:
+                diag[j, 1, 1, a, a] += cg1
+
+
 @_inline
 def _relative_rows(J, b, n, i, delta):
     """Pair i's acceleration rows of J (at offset b: 12 i in the dense Jacobian, 0 in block i)
@@ -460,6 +571,8 @@ def _block_jac_par(x, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, p
     for c in nb.prange(C):
         chunks[c] = 0.0
         _pair_blocks(x, n, law, rp, rv, pr, cut, Gp, Gv, e, ep, d, chunks[c], c, C)
+        if pr[CROSS].shape[0] > 0:  # avoid_other_platforms (empty list with it off)
+            _cross_blocks(x, n, law, rp, rv, pr, cut, Gp, e, ep, chunks[c], c, C)
     out = np.zeros((n, 12, 12))
     for i in nb.prange(n):
         for c in range(C):

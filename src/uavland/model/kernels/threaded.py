@@ -9,6 +9,7 @@ from uavland.model.kernels._jit import _inline, _jit, _pjit
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.forces import (
     _body_field,
+    _cross_term,
     _owner_force,
     _owner_terms,
     _rhs_row,
@@ -59,6 +60,21 @@ def _pair_term(x, law, i, j, off, c_ij, c_ji, reach, G_i, G_j, cut, buf, col):
     buf[j, col + 3] -= wj * d2
 
 
+@_inline
+def _cross_into(x, law, i, j, c, reach, G_i, cut, buf):
+    """Adds the avoid_other_platforms term of UAV i against platform j != i to buf (n, 8) (the
+    layout of :func:`_pair_term`): UAV i's A and f, and for the exact law platform j's f."""
+    cphi, w, d0, d1, d2 = _cross_term(x, law, i, j, c, reach, G_i, cut)
+    buf[i, 0] += cphi
+    buf[i, 1] += w * d0
+    buf[i, 2] += w * d1
+    buf[i, 3] += w * d2
+    if law == 0:
+        buf[j, 5] -= w * d0
+        buf[j, 6] -= w * d1
+        buf[j, 7] -= w * d2
+
+
 @_jit
 def _merge_pairs(uav, platform, n):
     """One list of the pairs in either list (both grouped by their first index i, in
@@ -99,11 +115,13 @@ def _merge_pairs(uav, platform, n):
 def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, buf):
     """:func:`_rhs_into` with an interaction radius, on numba's threads.
 
-    pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs` and
-    :func:`_gather_gain`; buf (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed
-    pair does both of its kinds in one visit, and row i of buf holds both bodies of pair i,
-    which keeps the memory traffic low (measured 1.5 ms against 1.9 ms for the pair terms of
-    one list per kind at n = 10,000)."""
+    pr: (pairs (K, 2), mask (K,), gains (K, 4), cross (K', 2), kappa (K',)) from
+    :func:`_merge_pairs` and :func:`_gather_gain`, and the pair list's CROSS slots (the
+    avoid_other_platforms terms, UAV i against platform j != i; empty with the option off),
+    which each chunk takes its share of after its pairs; buf (PAIR_CHUNKS, n, 8): work
+    buffer, overwritten. Each listed pair does both of its kinds in one visit, and row i of
+    buf holds both bodies of pair i, which keeps the memory traffic low (measured 1.5 ms
+    against 1.9 ms for the pair terms of one list per kind at n = 10,000)."""
     relative = law == 2
     law = 0 if relative else law  # the relative law is assembled from the exact gradient
     f = np.empty((2 * n, 3))
@@ -115,8 +133,9 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
     Gv = G[n:]
     for i in nb.prange(n):
         _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv)
-    idx, mask, gain = pr
+    idx, mask, gain, cross, kappa = pr
     K = idx.shape[0]
+    Kc = cross.shape[0]
     C = buf.shape[0]
     for c in nb.prange(C):
         chunk = buf[c]
@@ -130,6 +149,10 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
             if mask[k] & 2:
                 _pair_term(x, law, i, j, 6, gain[k, 2], gain[k, 3], rv[i] + rv[j],
                            Gv[i], Gv[j], cut, chunk, 4)  # fmt: skip
+        for k in range(c * Kc // C, (c + 1) * Kc // C):
+            i = cross[k, 0]
+            j = cross[k, 1]
+            _cross_into(x, law, i, j, kappa[k], rp[i] + rv[j], Gp[i], cut, chunk)
     for row in nb.prange(2 * n):
         i = row % n
         if row < n:
