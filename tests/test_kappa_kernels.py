@@ -13,7 +13,7 @@ from test_model import fd_derivative
 import uavland
 from uavland.model import control, jacobian, potentials
 from uavland.model.kernels import Kernels
-from uavland.model.kernels.bundles import CROSS, CROSS_GAIN
+from uavland.model.kernels.bundles import CROSS, CROSS_GAIN, cross_slots
 from uavland.model.state import unpack
 
 EPS = np.finfo(float).eps
@@ -231,7 +231,9 @@ def test_option_off_leaves_the_cross_slots_empty(paper):
     for radius in (None, 60.0):
         k = Kernels(paper.params, interaction_radius=radius)
         pl = k.pairs(paper.initial_state())
-        assert pl[CROSS].shape == (0, 2) and pl[CROSS_GAIN].shape == (0,)
+        assert len(pl) == 6  # the paper's list, without the CROSS slots
+        cross, kappa = cross_slots(pl)
+        assert cross.shape == (0, 2) and kappa.shape == (0,)
         assert k.breakdown(paper.initial_state())["uav_platforms"] == 0.0
     n = paper.n  # the gaps still check every (UAV i, platform j != i) pair
     assert Kernels(paper.params).cross(paper.initial_state()).shape[0] == n * (n - 1)

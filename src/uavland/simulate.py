@@ -143,9 +143,9 @@ def simulate(
         out = sampled.out
     else:
         if solver == "cvode" and model is None:
-            # The documented rule for a run without a compiled kernel (a user-defined law, or
-            # avoid_other_platforms, which is in the numpy model only): the default runs on
-            # scipy's Radau with the law's own force_jacobian; Result.stats.solver says so.
+            # The documented rule for a run without a compiled kernel (a user-defined law):
+            # the default runs on scipy's Radau with the law's own force_jacobian;
+            # Result.stats.solver says so.
             solver = "radau"
         out = integrate(
             scenario.initial_state(),

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavland.model.control import ExactGradientLaw, PaperLaw, RelativeLaw
-from uavland.model.kernels.bundles import CROSS, CROSS_GAIN, PLATFORM, UAV, ModelArrays, pair_list
+from uavland.model.kernels.bundles import PLATFORM, UAV, ModelArrays, cross_slots, pair_list
 from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into
 from uavland.model.kernels.gaps import _diagnostics, _gaps, _gaps_arg, _min_gap, _min_gap_par
 from uavland.model.kernels.jacobian import _block_jac, _block_jac_par, _dense_jac_into, _force_jac
@@ -92,7 +92,7 @@ class Kernels:
             psi=c(p.psi, dtype=float),
         )
         # avoid_other_platforms (not the paper): kappa_ij of UAV i against platform j != i,
-        # carried by the pair lists' CROSS slots (empty when None, so those loops do nothing)
+        # carried by the pair lists' CROSS slots (a list without them when None: the paper)
         self._kappa = None if p.kappa is None else c(p.kappa, dtype=float)
         self._small_pairs = None
         self._max_reach = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
@@ -133,19 +133,19 @@ class Kernels:
         """The pair list (slots in :mod:`~uavland.model.kernels.bundles`) with contiguous
         per-pair gains; the transposes zeta^T, psi^T only without a cut (all-pairs loop);
         the (UAV i, platform j != i) pairs ``cross`` (K, 2) and their kappa_ij only with
-        avoid_other_platforms (else an empty CROSS slot)."""
+        avoid_other_platforms (else the list has no CROSS slots)."""
         zeta, psi = self._args.zeta, self._args.psi
         if self.interaction_radius is None:
             zt = np.ascontiguousarray(zeta.T, dtype=float)
             pt = np.ascontiguousarray(psi.T, dtype=float)
         else:
             zt = pt = np.zeros((1, 1))
-        if self._kappa is None:
-            cross = np.zeros((0, 2), dtype=np.int64)
-            kappa = np.zeros(0)
-        else:
+        kappa = None
+        if self._kappa is not None:
             cross = np.ascontiguousarray(cross, dtype=np.int64)
             kappa = np.ascontiguousarray(self._kappa[cross[:, 0], cross[:, 1]])
+        else:
+            cross = None
         return pair_list(
             uav, _gather_gain(zeta, uav), platform, _gather_gain(psi, platform), zt, pt,
             cross, kappa,
@@ -170,14 +170,16 @@ class Kernels:
         return self._list
 
     def merged_pairs(self, x: np.ndarray):
-        """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains, and the
-        list's CROSS slots (avoid_other_platforms)."""
+        """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains, and with
+        avoid_other_platforms the list's CROSS slots."""
         pl = self.pairs(x)
         if self._merged is None:
             idx, mask = _merge_pairs(pl[UAV], pl[PLATFORM], self.n)
             zeta, psi = self._args.zeta, self._args.psi
             gains = np.hstack([_gather_gain(zeta, idx), _gather_gain(psi, idx)])
-            self._merged = (idx, mask, gains, pl[CROSS], pl[CROSS_GAIN])
+            self._merged = (idx, mask, gains)
+            if self._kappa is not None:
+                self._merged += cross_slots(pl)
         return self._merged
 
     def cross(self, x: np.ndarray) -> np.ndarray:

@@ -12,14 +12,13 @@ import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit
 from uavland.model.kernels.bundles import (
-    CROSS,
-    CROSS_GAIN,
     PLATFORM,
     PLATFORM_GAIN,
     PSI_T,
     UAV,
     UAV_GAIN,
     ZETA_T,
+    cross_slots,
 )
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.shaping import _shape_owner
@@ -168,12 +167,10 @@ def _cross_term(x, law, i, j, c, reach, G_i, cut):
 
 
 @_jit
-def _cross_forces(x, n, law, rp, rv, pl, cut, Gp, Ap, f, parts):
-    """The avoid_other_platforms terms Gp_i kappa_ij phi(Mpv_ij) of the pair list's CROSS
-    pairs, in place: their share of Ap (the weight of Gp_i's gradient), of f (UAV i, and for
-    the exact law platform j) and parts[8]. Nothing with the option off (an empty list)."""
-    cross = pl[CROSS]
-    gain = pl[CROSS_GAIN]
+def _cross_forces(x, n, law, rp, rv, cross, gain, cut, Gp, Ap, f, parts):
+    """The avoid_other_platforms terms Gp_i kappa_ij phi(Mpv_ij) of the pairs cross (K, 2)
+    with gains (K,) (a pair list's CROSS slots), in place: their share of Ap (the weight of
+    Gp_i's gradient), of f (UAV i, and for the exact law platform j) and parts[8]."""
     total = 0.0
     for k in range(cross.shape[0]):
         i = cross[k, 0]
@@ -351,9 +348,11 @@ def _force_parts(
     else:
         _pair_forces(x, n, law, 0, rp, pairs, cut, Gp, Ap, f, parts)
         _pair_forces(x, n, law, 1, rv, pairs, cut, Gv, Av, f, parts)
-    # avoid_other_platforms (not the paper): UAV i against platform j != i; no pairs when off
-    if pairs[CROSS].shape[0] > 0:
-        _cross_forces(x, n, law, rp, rv, pairs, cut, Gp, Ap, f, parts)
+    # avoid_other_platforms (not the paper): UAV i against platform j != i; with the option off
+    # the list has no such slots and this is compiled away (bundles.cross_slots)
+    cross, kappa = cross_slots(pairs)
+    if cross.shape[0] > 0:
+        _cross_forces(x, n, law, rp, rv, cross, kappa, cut, Gp, Ap, f, parts)
     for i in range(n):
         _owner_force(x, i, n, law, e, d, Ap, Av, f)
     return f, parts

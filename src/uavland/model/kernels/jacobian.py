@@ -6,7 +6,7 @@ import numba as nb
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit, _pjit
-from uavland.model.kernels.bundles import CROSS, CROSS_GAIN, PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN
+from uavland.model.kernels.bundles import PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN, cross_slots
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.shaping import _shape_owner
 
@@ -206,13 +206,15 @@ def _force_jac(
                        e, ep, d, diag, full, dense)  # fmt: skip
     # pair terms: slots [owner's G bodies..., other body]
     m = 1.0 if law == 0 else 2.0
+    # avoid_other_platforms: none, compiled away, with the option off (bundles.cross_slots)
+    cross, kappa = cross_slots(pairs)
     if not dense:
         _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag)
-        if pairs[CROSS].shape[0] > 0:  # avoid_other_platforms (empty list with it off)
-            _cross_blocks(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag)
+        if cross.shape[0] > 0:
+            _cross_blocks(x, n, law, rp, rv, cross, kappa, cut, Gp, e, ep, diag)
         return diag, full
-    if pairs[CROSS].shape[0] > 0:
-        _cross_dense(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, full)
+    if cross.shape[0] > 0:
+        _cross_dense(x, n, law, rp, rv, cross, kappa, cut, Gp, e, ep, diag, full)
     for body in range(2):
         idx = pairs[UAV] if body == 0 else pairs[PLATFORM]
         gain = pairs[UAV_GAIN] if body == 0 else pairs[PLATFORM_GAIN]
@@ -359,12 +361,12 @@ def _pair_blocks(x, n, law, rp, rv, pairs, cut, Gp, Gv, e, ep, d, diag, part=0, 
 
 # -- avoid_other_platforms (not the paper): Gp_i kappa_ij phi(Mpv_ij), UAV i vs platform j != i --
 @_jit
-def _cross_dense(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, full):
-    """The CROSS terms' share of the dense df/dq full (2 n, 2 n, 3, 3), in place: the slot
-    formula (:func:`_term_jac`) with slots (UAV i, platform i) of Gp_i and platform j, the
-    other body of Mpv_ij; Delta = p_i - v_j, dH = (Delta, 0, -Delta), d2H the (UAV i,
-    platform j) difference pattern. The printed law pushes the owner only, m = 2 (as its pair
-    terms: :class:`uavland.model.control.PaperLaw`)."""
+def _cross_dense(x, n, law, rp, rv, cross, gain, cut, Gp, e, ep, diag, full):
+    """The share of the CROSS terms (pairs cross (K, 2), gains (K,)) of the dense df/dq full
+    (2 n, 2 n, 3, 3), in place: the slot formula (:func:`_term_jac`) with slots (UAV i,
+    platform i) of Gp_i and platform j, the other body of Mpv_ij; Delta = p_i - v_j,
+    dH = (Delta, 0, -Delta), d2H the (UAV i, platform j) difference pattern. The printed law
+    pushes the owner only, m = 2 (as its pair terms: :class:`uavland.model.control.PaperLaw`)."""
     paper = law == 1
     m = 1.0 if law == 0 else 2.0
     slot_body = np.empty(3, dtype=np.int64)
@@ -386,8 +388,6 @@ def _cross_dense(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, full):
     if not paper:
         hrow[1] = True
         hrow[2] = True
-    cross = pairs[CROSS]
-    gain = pairs[CROSS_GAIN]
     for k in range(cross.shape[0]):
         i = cross[k, 0]
         j = cross[k, 1]
@@ -415,10 +415,11 @@ def _cross_dense(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, full):
 
 
 @_jit
-def _cross_blocks(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, part=0, parts=1):
-    """The CROSS terms' share of the per-pair diagonal blocks diag (n, 2, 2, 3, 3), in place
-    (chunk ``part`` of ``parts`` of the list): the slot formula for the blocks inside one
-    pair. Term (owner UAV i, platform j), Delta = p_i - v_j, slots P_i, V_i (of Gp_i), V_j:
+def _cross_blocks(x, n, law, rp, rv, cross, gain, cut, Gp, e, ep, diag, part=0, parts=1):
+    """The share of the CROSS terms (pairs cross (K, 2), gains (K,)) of the per-pair diagonal
+    blocks diag (n, 2, 2, 3, 3), in place (chunk ``part`` of ``parts`` of the list): the slot
+    formula for the blocks inside one pair. Term (owner UAV i, platform j), Delta = p_i - v_j,
+    slots P_i, V_i (of Gp_i), V_j:
     (P_i, P_i) += c phi I + c phi' e Delta' + m (c phi' Delta e' + c G phi'' Delta Delta'
     + c G phi' I); (P_i, V_i) += -c phi I - m c phi' Delta e'; (V_i, P_i) += -c phi I
     + c phi' g Delta' (g = -e, printed -(p - v)); (V_i, V_i) += c phi I; exact law only:
@@ -427,8 +428,6 @@ def _cross_blocks(x, n, law, rp, rv, pairs, cut, Gp, e, ep, diag, part=0, parts=
     m = 1.0 if law == 0 else 2.0
     paper = law == 1
     dl = np.empty(3)
-    cross = pairs[CROSS]
-    gain = pairs[CROSS_GAIN]
     K = cross.shape[0]
     for k in range(part * K // parts, (part + 1) * K // parts):
         i = cross[k, 0]
@@ -568,11 +567,12 @@ def _block_jac_par(x, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, p
         _own_terms_jac(x, i, n, law, rp, rv, eta, oc, ro, be, ga, al, vs, Gp, Gv, e, ep, d,
                        diag, full, False)  # fmt: skip
     C = chunks.shape[0]
+    cross, kappa = cross_slots(pr)  # avoid_other_platforms: none with the option off
     for c in nb.prange(C):
         chunks[c] = 0.0
         _pair_blocks(x, n, law, rp, rv, pr, cut, Gp, Gv, e, ep, d, chunks[c], c, C)
-        if pr[CROSS].shape[0] > 0:  # avoid_other_platforms (empty list with it off)
-            _cross_blocks(x, n, law, rp, rv, pr, cut, Gp, e, ep, chunks[c], c, C)
+        if cross.shape[0] > 0:
+            _cross_blocks(x, n, law, rp, rv, cross, kappa, cut, Gp, e, ep, chunks[c], c, C)
     out = np.zeros((n, 12, 12))
     for i in nb.prange(n):
         for c in range(C):

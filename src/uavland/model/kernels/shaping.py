@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit
-from uavland.model.kernels.bundles import CROSS, CROSS_GAIN, PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN
+from uavland.model.kernels.bundles import PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN, cross_slots
 from uavland.model.kernels.cut import _pair_phi
 
 __all__ = ["shaping_blocks"]
@@ -84,14 +84,14 @@ def shaping_blocks(x, n, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, pairs
             phi = _pair_phi(0.5 * (h2 - reach2), reach2, cut[0], cut[1])[0]
             A[i, body] += gain[k, 0] * phi
             A[j, body] += gain[k, 1] * phi
-    cross = pairs[CROSS]  # avoid_other_platforms: kappa_ij / Mpv_ij also weighs Gp_i
+    cross, kappa = cross_slots(pairs)  # avoid_other_platforms: kappa_ij / Mpv_ij weighs Gp_i
     for k in range(cross.shape[0]):
         i, j = cross[k, 0], cross[k, 1]
         h2 = 0.0
         for a in range(3):
             h2 += (x[12 * i + a] - x[12 * j + 6 + a]) ** 2
         reach2 = (rp[i] + rv[j]) ** 2
-        A[i, 0] += pairs[CROSS_GAIN][k] * _pair_phi(0.5 * (h2 - reach2), reach2, cut[0], cut[1])[0]
+        A[i, 0] += kappa[k] * _pair_phi(0.5 * (h2 - reach2), reach2, cut[0], cut[1])[0]
     off_vec = np.empty(3)
     for i in range(n):
         b = 12 * i

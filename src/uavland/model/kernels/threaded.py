@@ -6,6 +6,7 @@ import numba as nb
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit, _pjit
+from uavland.model.kernels.bundles import merged_cross
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.forces import (
     _body_field,
@@ -115,10 +116,10 @@ def _merge_pairs(uav, platform, n):
 def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, buf):
     """:func:`_rhs_into` with an interaction radius, on numba's threads.
 
-    pr: (pairs (K, 2), mask (K,), gains (K, 4), cross (K', 2), kappa (K',)) from
-    :func:`_merge_pairs` and :func:`_gather_gain`, and the pair list's CROSS slots (the
-    avoid_other_platforms terms, UAV i against platform j != i; empty with the option off),
-    which each chunk takes its share of after its pairs; buf (PAIR_CHUNKS, n, 8): work
+    pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs` and
+    :func:`_gather_gain`, with avoid_other_platforms also the pair list's CROSS slots
+    (cross (K', 2), kappa (K',): UAV i against platform j != i), which each chunk takes its
+    share of after its pairs; buf (PAIR_CHUNKS, n, 8): work
     buffer, overwritten. Each listed pair does both of its kinds in one visit, and row i of
     buf holds both bodies of pair i, which keeps the memory traffic low (measured 1.5 ms
     against 1.9 ms for the pair terms of one list per kind at n = 10,000)."""
@@ -133,7 +134,10 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
     Gv = G[n:]
     for i in nb.prange(n):
         _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv)
-    idx, mask, gain, cross, kappa = pr
+    idx = pr[0]
+    mask = pr[1]
+    gain = pr[2]
+    cross, kappa = merged_cross(pr)  # empty, compiled away, with the option off
     K = idx.shape[0]
     Kc = cross.shape[0]
     C = buf.shape[0]
