@@ -8,7 +8,9 @@ compiled: per-call times (best and mean, ``timing.best_mean_ms``) of
 * Table I (``uavland.scenarios.paper()``, initial state): the bound RHS and dense Jacobian that
   CVODE calls (``Kernels.bound``), and the block Jacobian;
 * n = 1000 (``uavland.scenarios.random(1000, 20, seed=0)``) with an interaction radius of 60 m:
-  the threaded RHS and block Jacobian (the Krylov back-end's kernels).
+  the threaded RHS and block Jacobian (the Krylov back-end's kernels);
+* one warm ``simulate(scenarios.overfly())`` (the option on; numpy + Radau on a tree whose
+  kernels lack the option): wall time, solver, steps, smallest uav_platform gap.
 
 ``--baseline-src DIR`` runs the same measurements on another source tree (e.g. an export of the
 commit before, ``git archive <commit> src | tar -x -C DIR``) in a subprocess, alternating with
@@ -82,7 +84,29 @@ def measure() -> list[dict]:
         for name, (fn, repeat) in (cases or {}).items():
             best, mean = best_mean_ms(fn, repeat)
             rows.append({"option": option, "kernel": name, "best_ms": best, "mean_ms": mean})
+    rows.append(_overfly())
     return rows
+
+
+def _overfly() -> dict:
+    """One warm ``simulate(scenarios.overfly())`` (the option on): wall time, solver, steps and
+    the smallest uav_platform gap (a tree without the option's kernels runs numpy + Radau)."""
+    import uavland
+
+    sc = uavland.scenarios.overfly()
+    uavland.simulate(sc, t_end=5.0)  # kernels (or the numpy path) warm
+    t0 = time.perf_counter()
+    r = uavland.simulate(sc)
+    wall = time.perf_counter() - t0
+    return {
+        "option": "on",
+        "kernel": f"overfly simulate() [{r.stats.solver}]",
+        "best_ms": wall * 1e3,
+        "mean_ms": wall * 1e3,
+        "status": r.status.value,
+        "steps": r.stats.steps,
+        "min_uav_platform_m": float(r.metrics.min_clearance["uav_platform"]),
+    }
 
 
 def _run_tree(src: Path) -> list[dict]:
@@ -110,6 +134,8 @@ def main(argv=None) -> int:
         for label, src in trees.items():
             for row in _run_tree(src):
                 rows.append({"tree": label, "round": rnd, **row})
+    runs = [r for r in rows if "steps" in r]
+    rows = [r for r in rows if "steps" not in r]
     keys = list(dict.fromkeys((r["option"], r["kernel"]) for r in rows))
     print(f"{'option':6} {'kernel':38} " + "  ".join(f"{t:>22}" for t in trees))
     summary = []
@@ -130,15 +156,23 @@ def main(argv=None) -> int:
                             "mean_ms": mean})  # fmt: skip
             cells.append(f"{best * 1e3:9.2f} / {mean * 1e3:9.2f} us")
         print(f"{option:6} {kernel:38} " + "  ".join(cells))
+    for r in runs:
+        print(
+            f"{r['tree']:>10}, round {r['round']}: {r['kernel']}: {r['status']}, "
+            f"{r['best_ms'] / 1e3:.2f} s, {r['steps']} steps, smallest uav_platform gap "
+            f"{r['min_uav_platform_m']:.5f} m"
+        )
     result = {
         "command": "python benchmarks/kappa_kernels.py"
         + (" --baseline-src DIR" if args.baseline_src else ""),
         "generated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "cpus": os.cpu_count(),
         "load_average": os.getloadavg(),
-        "note": "best / mean per call over two rounds (the smaller of each), microseconds",
+        "note": "kernels: best / mean ms per call over two rounds (the smaller of each);"
+        " overfly_runs: one warm simulate() per round",
         "summary": summary,
         "rows": rows,
+        "overfly_runs": runs,
     }
     tmp = args.out.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(result, indent=1) + "\n")
