@@ -35,6 +35,7 @@ LAYERS = [
             "uavland.control_settings",
             "uavland.disturbances",
             "uavland.shaping",
+            "uavland.platform_motion",
         ),
     ),
     ("backends", ("uavland.backends",)),

@@ -64,7 +64,8 @@ def commanded_acceleration(
         from uavland.model.kernels.sampled import kernel_arguments, law_rows
 
         code, args, pairs, cut = kernel_arguments(model)
-        return law_rows(np.ascontiguousarray(y), n, code, args, pairs, cut, model.delta)
+        y = np.ascontiguousarray(y)
+        return law_rows(y, n, code, args, pairs, cut, model.delta, model.planar)
     out = np.empty((y.shape[0], 2 * n, 3))
     for k, x in enumerate(y):
         if model is None:

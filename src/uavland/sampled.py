@@ -110,7 +110,7 @@ def run_sampled(scenario, model, t_end: float, *, max_points=None, progress=None
         gust_noise = rng.standard_normal((K, 3)) if gusty else np.empty((0, 3))
         drop_u = rng.random((K, 2 * n)) if control.dropout > 0 else np.empty((0, 2 * n))
         status, k_last, t_stop = sk.run_samples(
-            x, k0, k1, h, t_end, n, code, args, pairs, cut, delta,
+            x, k0, k1, h, t_end, n, code, args, pairs, cut, delta, model.planar,
             amax, control.delay_samples, buffer, applied, inv_ratio, kd, wind.drag,
             np.asarray(wind.mean, dtype=float), gust, gust_phi, gust_step, pos_std, vel_std,
             noise, gust_noise, drop_u, control.dropout, rp, rv, eta, oc, ro, Y, A, rate_fix,

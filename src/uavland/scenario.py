@@ -53,6 +53,7 @@ from uavland.model.state import pack
 from uavland.numbers import Finite, Positive
 from uavland.overlap import overlapping_pairs, uav_on_platform
 from uavland.pairing import assign_platforms
+from uavland.platform_motion import PlatformMotion, platform_motion_problem
 from uavland.shaping import Attraction
 from uavland.vehicles import Vehicles
 
@@ -242,6 +243,7 @@ class Scenario(_Frozen):
     # Not the paper (issue 10): add Gp_i kappa_ij / Mpv_ij to L, so that UAV i avoids every
     # other pair's platform j (see docs/model.md). False keeps eq. (14) as printed.
     avoid_other_platforms: bool = False
+    platform_motion: PlatformMotion = "free"  # planar: held at their height (platform_motion.py)
 
     @property
     def n(self) -> int:
@@ -268,6 +270,8 @@ class Scenario(_Frozen):
             raise ScenarioError("attraction", "the printed law (law: paper) has no shaping")
         if self.attraction.active and self.simulation.law == "relative":
             raise ScenarioError("attraction", "not combined with law: relative yet (exact only)")
+        if (problem := platform_motion_problem(self)) is not None:
+            raise ScenarioError(*problem)
         return self
 
     def _check_initial_state(self) -> None:
@@ -446,9 +450,10 @@ class Scenario(_Frozen):
             delta_platform=matrix("delta_platform", 3),
             attraction=self.attraction.as_array(n) if self.attraction.active else None,
             kappa=kappa if self.avoid_other_platforms else None,
+            planar=self.platform_motion == "planar",
         )
         for field in params.__dataclass_fields__:
-            if getattr(params, field) is not None:
+            if isinstance(getattr(params, field), np.ndarray):
                 getattr(params, field).setflags(write=False)
         return params
 

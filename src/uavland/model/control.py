@@ -31,6 +31,7 @@ import numpy as np
 
 from uavland.model import potentials as pt
 from uavland.model.params import Params
+from uavland.model.planar import constrain_accelerations, constrain_rhs, law_refused
 from uavland.model.state import unpack
 
 __all__ = [
@@ -44,6 +45,7 @@ __all__ = [
     "get_law",
     "closed_loop_rhs",
     "accelerations",
+    "check_planar",
 ]
 
 LAWS: dict[str, type[ControlLaw]] = {}
@@ -314,9 +316,18 @@ class RelativeLaw(ControlLaw):
         return float(-np.sum(dv * s.platform_vel**2) - np.sum(dp * rel**2))
 
 
+def check_planar(law: ControlLaw, params: Params) -> None:
+    """ValueError if ``platform_motion: planar`` is on and ``law`` has its own closed loop (the
+    relative law): the constraint masks -(delta v + f) only (:mod:`uavland.model.planar`)."""
+    if params.planar and type(law).accelerations is not ControlLaw.accelerations:
+        raise ValueError(law_refused(law.name))
+
+
 def accelerations(x: np.ndarray, params: Params, law: ControlLaw) -> np.ndarray:
-    """sigma of eq. (15) (or of the law's own closed loop) for every body, shape (2 n, 3)."""
-    return law.accelerations(x, params)
+    """sigma of eq. (15) (or of the law's own closed loop) for every body, shape (2 n, 3);
+    the platforms' z zero with ``platform_motion: planar`` (:mod:`uavland.model.planar`)."""
+    check_planar(law, params)
+    return constrain_accelerations(law.accelerations(x, params), params)
 
 
 def closed_loop_rhs(x: np.ndarray, params: Params, law: ControlLaw) -> np.ndarray:
@@ -330,4 +341,4 @@ def closed_loop_rhs(x: np.ndarray, params: Params, law: ControlLaw) -> np.ndarra
     d.platform_pos[...] = s.platform_vel
     d.uav_vel[...] = acc[:n]
     d.platform_vel[...] = acc[n:]
-    return xdot
+    return constrain_rhs(xdot, params)

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavland.model.control import ControlLaw
+from uavland.model.control import ControlLaw, check_planar
 from uavland.model.params import Params
+from uavland.model.planar import constrain_jacobian
 from uavland.model.state import PLATFORM_POS, PLATFORM_VEL, UAV_POS, UAV_VEL, state_index
 
 __all__ = ["closed_loop_jacobian", "body_index"]
@@ -27,7 +28,8 @@ def body_index(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def closed_loop_jacobian(x: np.ndarray, params: Params, law: ControlLaw) -> np.ndarray:
-    """d(dx/dt)/dx, shape (12 n, 12 n), dense."""
+    """d(dx/dt)/dx, shape (12 n, 12 n), dense (platform z rows zero when planar)."""
+    check_planar(law, params)
     n = params.n
     pos, vel = body_index(n)
     jac = np.zeros((12 * n, 12 * n))
@@ -35,4 +37,4 @@ def closed_loop_jacobian(x: np.ndarray, params: Params, law: ControlLaw) -> np.n
     dacc = law.acceleration_jacobian(x, params)  # (2n, 2n, 3, 3) each: [body, body', axis, axis']
     jac[np.ix_(vel.ravel(), vel.ravel())] = dacc.velocity.transpose(0, 2, 1, 3).reshape(6 * n, -1)
     jac[np.ix_(vel.ravel(), pos.ravel())] = dacc.position.transpose(0, 2, 1, 3).reshape(6 * n, -1)
-    return jac
+    return constrain_jacobian(jac, params)

@@ -27,7 +27,9 @@ class Params:
     beta, gamma: (n, 6); alpha, varsigma: (n, q); zeta, psi: (n, n) with a zero diagonal;
     delta_uav, delta_platform: (n, 3); attraction: (n, 4) or None (see uavland.shaping);
     kappa: (n, n) with a zero diagonal, the UAV i - platform j avoidance gains of the
-    ``avoid_other_platforms`` option (not the paper), or None (the paper: no such term).
+    ``avoid_other_platforms`` option (not the paper), or None (the paper: no such term);
+    planar: True holds every platform at its initial height (``platform_motion: planar``, not
+    the paper; :mod:`uavland.model.planar`), False lets it move in 3-D (the paper).
     """
 
     workspace: np.ndarray
@@ -49,6 +51,7 @@ class Params:
     # None = the paper's G (eq. 6, 7)
     attraction: np.ndarray | None = None
     kappa: np.ndarray | None = None
+    planar: bool = False
 
     @property
     def n(self) -> int:

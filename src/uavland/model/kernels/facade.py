@@ -20,6 +20,12 @@ from uavland.model.kernels.pairs import (
     cross_pairs,
     neighbour_pairs,
 )
+from uavland.model.kernels.planar import (
+    hold_block_rows,
+    hold_rhs,
+    hold_rows,
+    planar_preconditioner,
+)
 from uavland.model.kernels.precond import (
     block_schur_apply,
     block_schur_apply_par,
@@ -29,6 +35,7 @@ from uavland.model.kernels.precond import (
 from uavland.model.kernels.shaping import shaping_blocks
 from uavland.model.kernels.threaded import PAIR_CHUNKS, PARALLEL_MIN_N, _merge_pairs, _rhs_into_par
 from uavland.model.params import Params
+from uavland.model.planar import law_refused
 from uavland.model.potentials import BREAKDOWN_KEYS
 
 # Code 2, the relative law, is the exact gradient (code 0) assembled into its own closed loop
@@ -52,7 +59,10 @@ class Kernels:
     block Jacobian, preconditioner and checks on numba's threads (``NUMBA_NUM_THREADS``); None
     does so with an interaction radius from ``PARALLEL_MIN_N`` pairs. The threaded RHS adds the
     pair terms in a fixed chunk order: the same to the last bit on any thread count, equal to
-    the serial one to rounding.
+    the serial one to rounding. With ``params.planar`` (``platform_motion: planar``) the
+    platform z rows of :meth:`rhs`, :meth:`jacobian` and :meth:`block_jacobian` are zero and
+    :meth:`block_preconditioner` inverts those masked blocks (:mod:`.planar`); :meth:`force`
+    and :meth:`force_jacobian` stay the law's f and df/dq.
     """
 
     params: Params
@@ -69,6 +79,9 @@ class Kernels:
         if self.law not in LAW_CODES:
             raise ValueError(f"law: no compiled kernel for {self.law!r}; one of {list(LAW_CODES)}")
         p = self.params
+        if p.planar and self.law == "relative":
+            raise ValueError(law_refused(self.law))
+        self.planar = bool(p.planar)
         self.n = p.n
         self.code = LAW_CODES[self.law]
         c = np.ascontiguousarray
@@ -221,6 +234,8 @@ class Kernels:
             _rhs_into_par(*head, self.merged_pairs(x), self.cut, self._chunks)
         else:
             _rhs_into(x, out, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
+        if self.planar:
+            hold_rhs(out, self.n)
         return out
 
     def bound(self):
@@ -232,18 +247,23 @@ class Kernels:
         """
         if self._all is None or self.n > 64 or self.shaped:
             return self.rhs, self.jacobian, self.event_gap
-        head = (self.n, self.code, self.delta)
+        n, planar = self.n, self.planar
+        head = (n, self.code, self.delta)
         rest = (*self._args, self._all, self.cut)
-        every = _all_pairs(self.n)
-        gap_args = (self.n, *self._gap_args(), every, every, self._all_cross)
+        every = _all_pairs(n)
+        gap_args = (n, *self._gap_args(), every, every, self._all_cross)
         rhs_into, jac_into, min_gap, cap = _rhs_into, _dense_jac_into, _min_gap, EVENT_GAP_CAP
 
         def rhs(x, out):
             rhs_into(x, out, *head, *rest)
+            if planar:
+                hold_rhs(out, n)
             return out
 
         def jacobian(x, out):
             jac_into(x, out, *head, *rest)
+            if planar:
+                hold_rows(out, n)
             return out
 
         def event_gap(x):
@@ -299,6 +319,8 @@ class Kernels:
                     for lc in range(2):
                         r, c = 12 * i + 6 * lb + 3, 12 * i + 6 * lc
                         out[r : r + 3, c : c + 3] -= B[i, lb, lc]
+        if self.planar:
+            hold_rows(out, self.n)
         return out
 
     def block_jacobian(self, x: np.ndarray) -> np.ndarray:
@@ -318,10 +340,19 @@ class Kernels:
                 for lc in range(2):
                     r, c = 6 * lb + 3, 6 * lc
                     blocks[:, r : r + 3, c : c + 3] -= B[:, lb, lc]
+        if self.planar:
+            hold_block_rows(blocks)
         return blocks
 
     def block_preconditioner(self, blocks: np.ndarray, gamma: float):
-        """(I - gamma J_ii)^-1 of the blocks (n, 12, 12) as an apply(r, z) function."""
+        """(I - gamma J_ii)^-1 of the blocks (n, 12, 12) as an apply(r, z) function (of the
+        blocks as given: with planar, those of :meth:`block_jacobian`, held rows zero)."""
+        if self.planar:
+            if self.threaded:
+                pair = (block_schur_factor_par, block_schur_apply_par)
+            else:
+                pair = (block_schur_factor, block_schur_apply)
+            return planar_preconditioner(blocks, gamma, *pair)
         if self.threaded:
             sinv, cvp = block_schur_factor_par(blocks, gamma)
             return lambda r, z: block_schur_apply_par(sinv, cvp, gamma, r, z)

@@ -254,9 +254,10 @@ def _earliest_contact(x, n, forcing, kd, tau, rp, rv, eta, oc, ro, reach_of):
 
 
 @_jit
-def _law(x, n, code, args, pairs, cut, delta, xdot, out):
+def _law(x, n, code, args, pairs, cut, delta, xdot, out, held):
     """The commanded acceleration -(delta v + f) (2 n, 3) at state x: the velocity slots of the
-    continuous closed loop's right-hand side (the same compiled function CVODE integrates)."""
+    continuous closed loop's right-hand side (the same compiled function CVODE integrates);
+    held (``platform_motion: planar``): the platforms' z command is zero."""
     _rhs_into(
         x, xdot, n, code, delta, args[0], args[1], args[2], args[3], args[4], args[5], args[6],
         args[7], args[8], args[9], args[10], args[11], pairs, cut,
@@ -265,11 +266,14 @@ def _law(x, n, code, args, pairs, cut, delta, xdot, out):
         base = _body_base(b, n) + 3
         for a in range(3):
             out[b, a] = xdot[base + a]
+    if held:
+        for b in range(n, 2 * n):
+            out[b, 2] = 0.0
 
 
 @_jit
 def run_samples(
-    x, k0, k1, h, t_end, n, code, args, pairs, cut, delta,
+    x, k0, k1, h, t_end, n, code, args, pairs, cut, delta, held,
     amax, delay_samples, buffer, applied, inv_ratio, kd, drag, wind_mean, gust, gust_phi,
     gust_step, pos_std, vel_std, noise, gust_noise, drop_u, dropout, rp, rv, eta, oc, ro,
     Y, A, rate_fix, stride,
@@ -306,9 +310,9 @@ def run_samples(
                 for a in range(3):
                     xm[base + a] += pos_std[b] * noise[j, b, a]
                     xm[base + 3 + a] += vel_std[b] * noise[j, b, 3 + a]
-        _law(xm, n, code, args, pairs, cut, delta, xdot, command)
+        _law(xm, n, code, args, pairs, cut, delta, xdot, command, held)
         if noisy:
-            _law(x, n, code, args, pairs, cut, delta, xdot, true_law)
+            _law(x, n, code, args, pairs, cut, delta, xdot, true_law, held)
         else:
             true_law[:] = command
         for b in range(m):  # saturation: clip the magnitude, keep the direction
@@ -359,13 +363,14 @@ def run_samples(
 
 
 @_jit
-def law_rows(Y, n, code, args, pairs, cut, delta):
-    """The law's commanded acceleration (T, 2 n, 3) at every state row of Y (T, 12 n)."""
+def law_rows(Y, n, code, args, pairs, cut, delta, held):
+    """The law's commanded acceleration (T, 2 n, 3) at every state row of Y (T, 12 n); held:
+    the platforms' z command zero (``platform_motion: planar``)."""
     T = Y.shape[0]
     out = np.empty((T, 2 * n, 3))
     xdot = np.empty(Y.shape[1])
     acc = np.empty((2 * n, 3))
     for k in range(T):
-        _law(Y[k], n, code, args, pairs, cut, delta, xdot, acc)
+        _law(Y[k], n, code, args, pairs, cut, delta, xdot, acc, held)
         out[k] = acc
     return out
