@@ -191,6 +191,16 @@ def test_table1_planar_lyapunov_identity(table1_planar):
     assert abs(total - (r.lyapunov[-1] - r.lyapunov[0])) <= r.rtol * abs(r.lyapunov[0])
 
 
+def test_delta_i6_has_no_effect_when_planar(paper):
+    """delta_i6 multiplies the held z velocity (zero) in a held row: the run is bit-for-bit the
+    same with the paper's 1e6 and with 1e3 (with free platforms 1e3 lets them fly up 51 m)."""
+    gains = {**paper.gains.model_dump(), "delta_platform": [1000.0, 1000.0, 1000.0]}
+    stiff = uavland.simulate(planar(paper), t_end=300.0)
+    soft = uavland.simulate(planar(paper, gains=gains), t_end=300.0)
+    np.testing.assert_array_equal(stiff.t, soft.t)
+    np.testing.assert_array_equal(stiff.y, soft.y)
+
+
 def test_table1_planar_krylov_holds_height(paper):
     r = uavland.simulate(planar(paper), solver="cvode-krylov")
     assert r.status is uavland.Status.LANDED, r.message

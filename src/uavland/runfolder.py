@@ -147,6 +147,7 @@ def summary_of(
         "law": result.law,
         "lyapunov_function": result.lyapunov_function,
         "pairing": result.pairing,
+        "platform_motion": result.scenario.platform_motion,
         "rtol": result.rtol,
         "atol": result.atol,
         "t_end": result.t_end,
@@ -277,6 +278,8 @@ def summary_lines(result: Result, out: Path, wall: float) -> list[str]:
     if result.pairing != list(range(result.scenario.n)):
         pairs = ", ".join(f"{i} -> {k}" for i, k in enumerate(result.pairing))
         lines.append(f"  pairing auto (UAV -> platform in the file): {pairs}")
+    if result.scenario.platform_motion == "planar":
+        lines.append("  platform_motion planar: every platform held at its initial height")
     shown = m.pairs if len(m.pairs) <= 12 else m.pairs[:10]
     for p in shown:
         landed = f"landed at t = {p.landing_time:.6g} s" if p.landed else "not landed"

@@ -306,6 +306,12 @@ def _num(value, fmt: str = ".4g", unit: str = "") -> str:
     return f"{value:{fmt}}{unit}"
 
 
+_PLATFORM_MOTION = {
+    "free": "free: 3-D, held down by its z damping delta_i6 (the paper)",
+    "planar": "planar: each platform held at its initial height, law on x, y only (not the paper)",
+}
+
+
 def _summary_html(result) -> str:
     m = result.metrics
     st = result.status
@@ -318,6 +324,7 @@ def _summary_html(result) -> str:
             "pairing (UAV i &rarr; file platform)",
             ", ".join(f"{i} &rarr; {k}" for i, k in enumerate(result.pairing)),
         ),
+        ("platform motion", _PLATFORM_MOTION[result.scenario.platform_motion]),
         ("simulated time", f"{result.t_final:.6g} s of {result.t_end:.6g} s"),
         (
             "L(0) &rarr; L(end)",
