@@ -208,12 +208,18 @@ def test_table1_planar_krylov_holds_height(paper):
 
 
 def test_sampled_planar_holds_height_and_commands_no_z(paper):
-    sc = planar(paper, control={"rate": 50.0})
-    r = uavland.simulate(sc, t_end=300.0)
+    """At 1 kHz Table I's sampled loop is unstable only through delta_i6 (delta h = 1000);
+    planar takes that gain out, so the loop runs, with the held platform z command 0."""
+    from uavland.feasibility import unstable_gains
+
+    assert [name for name, *_ in unstable_gains(paper.params, 1000.0)] == ["delta_platform[z]"]
+    sc = planar(paper, control={"rate": 1000.0})
+    assert unstable_gains(sc.params, 1000.0) == []
+    r = uavland.simulate(sc, t_end=20.0)
+    assert r.sampled and r.status is uavland.Status.MAX_TIME, r.message
     held_exactly(r)
     st = unpack(r.y)
     assert np.max(np.abs(st.platform_pos[-1, :, :2] - st.platform_pos[0, :, :2])) > 1.0  # moved
-    assert r.sampled
     assert np.all(r.accel[:, sc.n :, 2] == 0.0)  # the held platform command has z = 0
     assert np.any(r.accel[:, sc.n :, :2] != 0.0)
 

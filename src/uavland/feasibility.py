@@ -198,6 +198,8 @@ def unstable_gains(params, rate: float) -> list[tuple[str, float, float]]:
     for name in ("delta_uav", "delta_platform"):
         gains = getattr(params, name)  # (n, 3)
         for a in range(3):
+            if name == "delta_platform" and a == 2 and params.planar:
+                continue  # platform_motion: planar holds z; delta_i6 never acts
             delta = float(np.max(gains[:, a]))
             if delta * h >= STABLE_DELTA_H:
                 out.append((f"{name}[{_AXES[a]}]", delta, delta * h))
@@ -280,6 +282,10 @@ def check_scenario(
             delta = float(np.max(gains[:, a]))
             need = lowest_stable_rate(delta)
             label = f"{name}[{_AXES[a]}] = {delta:g} 1/s"
+            if name == "delta_platform" and a == 2 and params.planar:
+                text = f"{label}: not used (platform_motion: planar holds the platforms' z)"
+                items.append(CheckItem(f"{name}[z]", 0.0, None, True, text))
+                continue
             if rate is None:
                 text = f"{label}: a sampled loop needs a rate above {need:g} Hz (delta h < 2)"
                 items.append(CheckItem(f"{name}[{_AXES[a]}]", need, None, True, text))
