@@ -9,6 +9,8 @@ scenario option (round trip, schema, refusals).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import grid_scenario, perturbed_state
@@ -125,7 +127,9 @@ def test_preconditioner_inverts_the_masked_blocks(grid2, threaded):
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_lyapunov_identity_on_the_manifold(grid2, seed):
-    """dL/dx . xdot = -sum(delta v^2) for the masked exact law at states with platform mu = 0."""
+    """dL/dx . xdot = -sum(delta v^2) for the masked exact law at states on C (platform
+    mu = 0), and C is invariant (held rows zero) where the paper's loop would leave it: the
+    two together give the identity along every planar trajectory."""
     params, law = grid2.params, control.get_law("exact")
     x = on_manifold(grid2, seed)
     xdot = control.closed_loop_rhs(x, params, law)
@@ -139,8 +143,11 @@ def test_lyapunov_identity_on_the_manifold(grid2, seed):
     dissipation = -np.sum(params.delta * vel**2)
     scale = np.sum(np.abs(g * pos_rate)) + np.sum(np.abs(vel * acc))
     assert abs(rate - dissipation) <= 64 * EPS * scale
-    # the gradient's platform z part is not zero here, so an unheld z would break it
-    assert np.max(np.abs(g[n:, 2])) > 1e3 * 64 * EPS * scale
+    assert np.all(d.platform_pos[:, 2] == 0.0) and np.all(d.platform_vel[:, 2] == 0.0)
+    free = unpack(control.closed_loop_rhs(x, replace(params, planar=False), law))
+    assert np.min(np.abs(free.platform_vel[:, 2])) > 1e-3  # the paper's loop lifts them
+    np.testing.assert_array_equal(free.uav_vel, d.uav_vel)  # and the UAVs' law is unchanged
+    assert np.max(np.abs(g[n:, 2])) > 0.0  # the held pull is there; it does no work on C
 
 
 # --- Table I runs -----------------------------------------------------------------------------
@@ -263,3 +270,12 @@ def test_refusals(paper):
     with pytest.raises(ValueError, match="platform_motion: planar needs a law"):
         x = planar(paper).initial_state()
         control.closed_loop_rhs(x, planar(paper).params, control.get_law("relative"))
+
+
+def test_calm_start_keeps_planar_platforms_level(paper):
+    from uavland.flight import calm_start
+
+    calm = calm_start(planar(paper))
+    assert calm.platform_motion == "planar"
+    assert all(p.platform.velocity[2] == 0.0 for p in calm.pairs)
+    assert any(p.platform.velocity[0] != 0.0 for p in calm.pairs)

@@ -122,6 +122,8 @@ def calm_start(scenario, law: str = "exact"):
     n = params.n
     v_uav = -force[:n] / params.delta_uav
     v_platform = -force[n:] / params.delta_platform
+    if params.planar:
+        v_platform[:, 2] = 0.0  # platform_motion: planar holds z (and its acceleration is 0)
     data = scenario.model_dump(mode="json")
     for i, pair in enumerate(data["pairs"]):
         pair["uav"]["velocity"] = [float(v) for v in v_uav[i]]
