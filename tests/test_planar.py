@@ -99,6 +99,21 @@ def test_kernels_match_the_numpy_model(grid2, law_name):
         np.testing.assert_allclose(blocks[i], Ji, rtol=0, atol=64 * EPS * np.max(np.abs(Ji)))
 
 
+def test_threaded_cut_kernels_hold_the_rows(grid2):
+    """The threaded RHS and block Jacobian (with an interaction radius) hold the same rows."""
+    x = on_manifold(grid2)
+    serial = Kernels(grid2.params, "exact", interaction_radius=500.0)
+    threaded = Kernels(grid2.params, "exact", interaction_radius=500.0, threaded=True)
+    ref = serial.rhs(x)
+    got = threaded.rhs(x)
+    assert np.all(got[planar_rows(grid2.n)] == 0.0)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=64 * EPS * np.max(np.abs(ref)))
+    blocks = threaded.block_jacobian(x)
+    assert np.all(blocks[:, [8, 11], :] == 0.0)
+    ref_blocks = serial.block_jacobian(x)
+    np.testing.assert_allclose(blocks, ref_blocks, rtol=0, atol=64 * EPS * np.abs(ref_blocks).max())
+
+
 @pytest.mark.parametrize("threaded", [False, True])
 def test_preconditioner_inverts_the_masked_blocks(grid2, threaded):
     k = Kernels(grid2.params, "exact")
