@@ -9,6 +9,7 @@ from uavland.model.control import LAWS, ControlLaw, register_law
 from uavland.result import Result, SimulationFailed, Snapshot, Status
 from uavland.scenario import Scenario, ScenarioError
 from uavland.simulate import simulate
+from uavland.tuning import tune  # optuna itself is imported only when tuning
 
 __all__ = [
     "Command",
@@ -27,4 +28,5 @@ __all__ = [
     "fly",
     "scenarios",
     "simulate",
+    "tune",
 ]

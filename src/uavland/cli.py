@@ -41,6 +41,7 @@ from uavland.cli_commands import (  # noqa: F401  (EXIT_RUN_FAILED: part of the 
     _cmd_validate,
     _raise_interrupt,
 )
+from uavland.cli_tune import cmd_tune as _cmd_tune
 
 
 # -- argument parsing -------------------------------------------------------------------------
@@ -325,6 +326,66 @@ def build_parser() -> _Parser:
     rob.add_argument("--workers", type=_count(1), metavar="N", help="worker count (all cores)")
     _option(rob, "quiet")
     rob.set_defaults(func=_cmd_robustness)
+
+    tune = _add(
+        sub,
+        "tune",
+        "Tune the gains and attraction shaping with optuna (SQLite study in DIR, resumable) for"
+        " the fastest landing within the vehicle limits and clearances; writes best.yaml,"
+        " trials.csv, report.html.",
+        "uavland tune paper-realizable --trials 100 --out tuned --t-end 900",
+    )
+    _option(tune, "scenario", help="a scenario file or a built-in name (default: paper)")
+    tune.add_argument(
+        "--trials",
+        type=_count(1),
+        required=True,
+        metavar="N",
+        help="finished trials wanted in the study (a rerun continues it)",
+    )
+    tune.add_argument("--out", type=Path, required=True, metavar="DIR", help="study folder")
+    tune.add_argument("--seed", type=_count(0), default=0, metavar="S", help="sampler seed (0)")
+    tune.add_argument(
+        "--margin",
+        type=_nonnegative,
+        default=0.5,
+        metavar="M",
+        help="clearance every kind must keep, m (0.5)",
+    )
+    tune.add_argument(
+        "--ground-tol",
+        type=_nonnegative,
+        default=1.5,
+        metavar="M",
+        help="largest height change of a platform, m (1.5)",
+    )
+    tune.add_argument(
+        "--robust",
+        type=_count(0),
+        default=0,
+        metavar="K",
+        help="score each trial by its worst of K disturbed runs (0: one run)",
+    )
+    tune.add_argument(
+        "--space",
+        type=Path,
+        metavar="FILE",
+        help="YAML mapping parameter: [low, high] (default: docs/practice.md)",
+    )
+    _add_simulation_options(tune)
+    _option(tune, "rate")
+    tune.add_argument(
+        "--scheduler",
+        default="processes",
+        metavar="NAME|ADDRESS",
+        help="processes (default), threads, synchronous, or a dask.distributed address",
+    )
+    tune.add_argument("--workers", type=_count(1), metavar="N", help="worker count (all cores)")
+    tune.add_argument(
+        "--batch", type=_count(1), metavar="B", help="trials asked of optuna at once (2 per worker)"
+    )
+    _option(tune, "quiet")
+    tune.set_defaults(func=_cmd_tune)
 
     fly = _add(
         sub,

@@ -298,6 +298,23 @@ def _cmd_sweep(args) -> int:
 
 
 # -- robustness -------------------------------------------------------------------------------
+def dask_scheduler(name: str):
+    """--scheduler: a local Dask scheduler's name, or a ``dask.distributed.Client`` for an
+    address (InputError if it cannot connect)."""
+    if name in ("processes", "threads", "synchronous"):
+        return name
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise InputError(
+            "--scheduler", "a cluster address needs pip install 'uavland[cluster]'"
+        ) from None
+    try:
+        return Client(name, timeout=10)
+    except (OSError, ValueError) as exc:
+        raise InputError("--scheduler", f"cannot connect to {name}: {exc}") from None
+
+
 def _cmd_robustness(args) -> int:
     from uavland import robustness as rb
 
@@ -307,18 +324,7 @@ def _cmd_robustness(args) -> int:
         uncertainties = rb.Uncertainties(args.jitter_uav, args.jitter_platform, args.gain_scale)
     except InputError as exc:
         raise InputError("--" + exc.path.replace("_", "-"), exc.problem) from None
-    scheduler = args.scheduler
-    if scheduler not in ("processes", "threads", "synchronous"):
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise InputError(
-                "--scheduler", "a cluster address needs pip install 'uavland[cluster]'"
-            ) from None
-        try:
-            scheduler = Client(scheduler, timeout=10)
-        except (OSError, ValueError) as exc:
-            raise InputError("--scheduler", f"cannot connect to {args.scheduler}: {exc}") from None
+    scheduler = dask_scheduler(args.scheduler)
     if not args.out.exists():
         check_writable(args.out)
     show_bar = not args.quiet and sys.stderr.isatty()

@@ -1,0 +1,194 @@
+"""Gain tuning (uavland.tuning): resume, best.yaml, constraints, bad settings, the command."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import pytest
+
+from uavland.io import InputError, load_scenario, save_scenario, scenario_from_data
+from uavland.simulate import simulate
+from uavland.tune_objective import apply_params, evaluate
+from uavland.tuning import STUDY_DB, tune
+
+# A first guess that lands (one pair, Crazyflie + Jackal limits, 50 Hz): the tiny base below.
+GUESS = {
+    "delta_uav.x": 0.5, "delta_uav.y": 0.5, "delta_uav.z": 0.5,
+    "delta_platform.x": 0.8, "delta_platform.y": 0.8, "delta_platform.z": 80.0,
+    "attraction.uav_weight": 0.8, "attraction.uav_radius": 1.0,
+    "attraction.platform_weight": 1.2, "attraction.platform_radius": 1.0,
+    "gains.beta": 0.01, "gains.gamma": 0.01, "gains.alpha": 0.1, "gains.varsigma": 0.1,
+    "gains.zeta": 0.1, "gains.psi": 0.1,
+}  # fmt: skip
+SPACE = {
+    "attraction.platform_weight": (0.3, 2.0),
+    "delta_platform.x": (0.3, 2.0),
+    "delta_platform.y": (0.3, 2.0),
+}
+START = {"attraction.platform_weight": 1.2, "delta_platform.x": 0.8, "delta_platform.y": 0.8}
+
+
+def _tiny(t_end: float = 120.0, **extra):
+    data = {
+        "name": "tiny",
+        "workspace": [60, 40, 30],
+        "pairs": [
+            {
+                "uav": {"position": [10, 10, 20], "radius": 0.5},
+                "platform": {"position": [10, 10, 5], "radius": 2},
+                "target": {"position": [45, 28, 5], "radius": 1.5},
+            }
+        ],
+        "vehicles": {"uav": "crazyflie", "platform": "jackal"},
+        "control": {"rate": 50},
+        "simulation": {"t_end": t_end},
+        **extra,
+    }
+    return apply_params(scenario_from_data(data), GUESS)
+
+
+def _run(out, trials, **kw):
+    options = {"space": SPACE, "start": START, "scheduler": "synchronous", "batch_size": 2}
+    return tune(_tiny(), trials, out, **{**options, **kw})
+
+
+def _study(out):
+    import optuna
+
+    return optuna.load_study(study_name="uavland-tune", storage=f"sqlite:///{out / STUDY_DB}")
+
+
+def test_a_rerun_continues_the_same_study(tmp_path):
+    out = tmp_path / "t"
+    first = _run(out, 3)
+    assert (first.trials, first.done_before, first.ran) == (3, 0, 3)
+    params = [t.params for t in _study(out).trials]
+    again = _run(out, 5)
+    assert (again.trials, again.done_before, again.ran) == (5, 3, 2)
+    trials = _study(out).trials
+    assert len(trials) == 5 and [t.params for t in trials[:3]] == params
+    assert trials[0].params == START  # the first guess is trial 0
+    assert _run(out, 5).ran == 0  # nothing left to do
+    for name in ("best.yaml", "trials.csv", "report.html"):
+        assert (out / name).is_file()
+    csv_lines = (out / "trials.csv").read_text().splitlines()
+    assert len(csv_lines) == 1 + 5 and csv_lines[0].startswith("number,state,objective")
+
+
+def test_a_trial_left_running_by_a_killed_process_is_asked_again(tmp_path):
+    out = tmp_path / "t"
+    _run(out, 2)
+    study = _study(out)
+    stale = study.ask()  # what a process killed during its batch leaves: a RUNNING trial
+    values = {k: stale.suggest_float(k, lo, hi, log=True) for k, (lo, hi) in SPACE.items()}
+    result = _run(out, 3)
+    trials = _study(out).trials
+    assert trials[stale.number].state.name == "FAIL"
+    retry = [t for t in trials if t.user_attrs.get("retry_of") == stale.number]
+    assert len(retry) == 1 and retry[0].params == values and retry[0].state.name == "COMPLETE"
+    assert result.trials == 3
+
+
+def test_best_yaml_reproduces_the_best_trial_with_one_simulate(tmp_path):
+    out = tmp_path / "t"
+    result = _run(out, 4)
+    assert result.best is not None and result.feasible >= 1
+    best = load_scenario(out / "best.yaml")
+    assert best == result.best_scenario
+    run = simulate(best)
+    slowest = max(p.landing_time for p in run.metrics.pairs)
+    assert slowest == pytest.approx(result.best.objective, rel=1e-12)
+    assert run.metrics.envelope_ok and run.status.value == "landed"
+    study_best = _study(out).best_trial  # optuna's own choice among the feasible trials
+    assert study_best.number == result.best.number
+
+
+def test_constraints_catch_what_they_name():
+    base = _tiny(t_end=30.0)
+    slow = evaluate(base, margin=0.5, ground_tol=1.5)  # 30 s is too short to land
+    assert slow.constraints["landed"] == 1 and slow.objective == 30.0 and not slow.feasible
+    unstable = apply_params(base, {"delta_uav.z": 150.0})  # delta h = 3 at 50 Hz
+    ev = evaluate(unstable, margin=0.5, ground_tol=1.5)
+    assert ev.status == "not_run" and ev.constraints["stability"] == pytest.approx(1.0)
+    fast = apply_params(_tiny(), {"attraction.uav_weight": 5.0, "attraction.uav_radius": 5.0})
+    ev = evaluate(fast, margin=0.5, ground_tol=1.5)  # |a| up to 25 m/s^2 > 9.32
+    assert ev.constraints["envelope"] > 0 and not ev.feasible
+    ratios = (ev.uav_peak_accel / 9.32, ev.uav_peak_speed / 3.0, ev.platform_peak_accel / 2.5,
+              ev.platform_peak_speed / 2.0)  # the crazyflie and jackal presets  # fmt: skip
+    assert ev.constraints["envelope"] == pytest.approx(max(ratios) - 1, rel=1e-9)
+    ok = evaluate(_tiny(), margin=0.5, ground_tol=1.5)
+    assert ok.feasible and ok.min_clearance > 0.5
+    picky = evaluate(_tiny(), margin=ok.min_clearance + 0.1, ground_tol=1.5)
+    assert picky.constraints["clearance"] == pytest.approx(0.1, abs=1e-12)
+
+
+def test_robust_trials_score_the_worst_of_k_disturbed_runs(tmp_path):
+    noisy = _tiny(disturbances={"sensor_noise": {"uav": {"position": 0.02}}})
+    result = tune(noisy, 1, tmp_path / "t", space=SPACE, start=START, robust=2,
+                  scheduler="synchronous")  # fmt: skip
+    trial = _study(tmp_path / "t").trials[0]
+    assert trial.user_attrs["runs"] == 2
+    seeds = __import__("uavland.tuning", fromlist=["trial_seeds"]).trial_seeds(0, 0, 2)
+    runs = [
+        evaluate(apply_params(noisy, START).with_updates(disturbances={
+            **noisy.disturbances.model_dump(), "seed": s}), 0.5, 1.5)
+        for s in seeds
+    ]  # fmt: skip
+    assert trial.value == pytest.approx(max(r.objective for r in runs), rel=1e-12)
+    assert result.trials == 1
+
+
+def test_bad_settings_are_errors_and_write_nothing(tmp_path):
+    out = tmp_path / "t"
+    _run(out, 2)
+    before = sorted(p.name for p in out.iterdir())
+    db = (out / STUDY_DB).read_bytes()
+    with pytest.raises(InputError, match=r"--out: .* other settings \(margin differ\)"):
+        _run(out, 3, margin=1.0)
+    with pytest.raises(InputError, match=r"space\.delta_uav\.w"):
+        _run(tmp_path / "new", 2, space={"delta_uav.w": (1, 2)})
+    with pytest.raises(InputError, match=r"start\.delta_platform\.x"):
+        _run(tmp_path / "new", 2, start={"delta_platform.x": 50.0})
+    with pytest.raises(InputError, match="trials"):
+        _run(tmp_path / "new", 0)
+    assert not (tmp_path / "new").exists()
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert (out / STUDY_DB).read_bytes() == db
+
+
+def _cli(*args):
+    cmd = [sys.executable, "-m", "uavland.cli", "tune", *map(str, args)]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
+def test_the_command_tunes_resumes_and_refuses_other_settings(tmp_path):
+    scenario = tmp_path / "tiny.yaml"
+    save_scenario(_tiny(), scenario)
+    space = tmp_path / "space.yaml"
+    space.write_text("".join(f"{k}: [{lo}, {hi}]\n" for k, (lo, hi) in SPACE.items()))
+    out = tmp_path / "study"
+    common = ("--space", space, "--scheduler", "synchronous", "--out", out)
+    done = _cli(scenario, "--trials", 2, *common)
+    assert done.returncode in (0, 3), done.stderr
+    assert "2 trials in" in done.stdout and (out / "report.html").is_file()
+    html = (out / "report.html").read_text()
+    assert "Optimisation history" in html and "<script src=" not in html
+    assert "Parameter importance" in html
+    more = _cli(scenario, "--trials", 3, *common)
+    assert "resumed: 2 of 3 trials were done; ran 1" in more.stdout
+    files = sorted(p.name for p in out.iterdir())
+    for bad, problem in (
+        (("--seed", 1), "other settings (seed differ)"),
+        (("--margin", -1), "argument --margin"),
+        (("--t-end", 50), "other settings (scenario.simulation.t_end differ)"),
+    ):
+        r = _cli(scenario, "--trials", 4, *common, *bad)
+        assert r.returncode == 2 and problem in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == files
+    assert _study(out).trials[-1].number == 2  # no trial added by the refused commands
+    nowhere = _cli(scenario, "--trials", 1, "--out", tmp_path / "x", "--space", tmp_path / "no")
+    assert nowhere.returncode == 2 and not (tmp_path / "x").exists()
+    assert math.isfinite(len(nowhere.stderr))
