@@ -120,6 +120,7 @@ def test_vectorised_validation_finds_first_overlap():
 # says: every built-in ends LANDED with each platform inside its target; landing times (s).
 DOCUMENTED_LANDING = {
     "paper": (1227.1, 1508.0),
+    "paper-realizable": (184.72, 181.32),  # 50 Hz sampled, tuned gains (docs/practice.md)
     "single": (1186.1,),
     "crossing": (1239.7, 1239.7, 1239.8, 1239.8),
     "swapped": (920.95, 920.82),
@@ -185,11 +186,16 @@ def test_ring_targets_are_opposite():
 @pytest.mark.parametrize("name", scenarios.names())
 def test_builtin_runs_clean_for_300_s(name):
     """Short horizon in the default suite: no contact, L never rises beyond tolerance."""
-    r = uavland.simulate(scenarios.get(name), t_end=300.0)
+    scenario = scenarios.get(name)
+    # paper-realizable lands at 185 s: stop it before
+    r = uavland.simulate(scenario, t_end=100.0 if name == "paper-realizable" else 300.0)
     assert r.status is uavland.Status.MAX_TIME, r.message
     assert r.contact is None
     assert np.all(np.isfinite(r.y))
-    assert_lyapunov_never_rises(r.lyapunov, r.metrics.lyapunov_max_rise)
+    if scenario.control.rate is None:
+        assert_lyapunov_never_rises(r.lyapunov, r.metrics.lyapunov_max_rise)
+    else:  # a held command lags the gradient, so L may rise a little (docs/practice.md)
+        assert 0 <= r.metrics.lyapunov_max_rise <= 1e-9 * r.lyapunov[0]
     assert r.lyapunov[-1] < r.lyapunov[0]
 
 

@@ -192,3 +192,13 @@ def test_the_command_tunes_resumes_and_refuses_other_settings(tmp_path):
     nowhere = _cli(scenario, "--trials", 1, "--out", tmp_path / "x", "--space", tmp_path / "no")
     assert nowhere.returncode == 2 and not (tmp_path / "x").exists()
     assert math.isfinite(len(nowhere.stderr))
+
+
+def test_the_first_trial_is_the_scenario_itself_when_it_lies_in_the_space():
+    from uavland import scenarios
+    from uavland.tuning import DEFAULT_SPACE, current_values
+
+    real = scenarios.paper_realizable()
+    values = current_values(real, DEFAULT_SPACE)
+    assert values is not None and apply_params(real, values) == real
+    assert current_values(scenarios.paper(), DEFAULT_SPACE) is None  # 1e6 1/s: out of range

@@ -15,6 +15,7 @@ from uavland.scenario import Scenario
 
 __all__ = [
     "paper",
+    "paper_realizable",
     "single",
     "crossing",
     "ring_8",
@@ -61,6 +62,41 @@ def paper() -> Scenario:
             "delta_uav": (20, 20, 20),
             "delta_platform": (1e3, 1e3, 1e6),
         },
+    )
+
+
+def paper_realizable() -> Scenario:
+    """Table I's geometry with gains tuned (``uavland tune``) for a Crazyflie and a Jackal at 50 Hz.
+
+    Every body, target and obstacle as in :func:`paper`; ``vehicles: {uav: crazyflie, platform:
+    jackal}`` (9.32 m/s^2 / 3 m/s and 2.5 m/s^2 / 2 m/s), a 50 Hz sampled controller, t_end
+    400 s. The damping, attraction shaping and avoidance gains are the best of 200 optuna
+    trials (``python benchmarks/tune_realizable.py``: trial 168, rounded to 4 digits): the
+    slowest pair lands at 184.7 s with no limit exceeded, every clearance above 0.5 m, each
+    platform within 1.5 m of its start height, delta h <= 1.46. Measured numbers and its
+    robustness: docs/practice.md ("A realisable Table I").
+    """
+    return paper().with_updates(
+        name="paper-realizable",
+        gains={
+            "beta": 0.1736,
+            "gamma": 0.01351,
+            "alpha": 0.1311,
+            "varsigma": 1.306,
+            "zeta": 0.01672,
+            "psi": 0.0137,
+            "delta_uav": (0.1104, 0.2016, 0.5497),
+            "delta_platform": (0.4411, 1.141, 72.96),
+        },
+        attraction={
+            "uav_weight": 0.7014,
+            "uav_radius": 0.7734,
+            "platform_weight": 0.4405,
+            "platform_radius": 2.327,
+        },
+        vehicles={"uav": "crazyflie", "platform": "jackal"},
+        control={"rate": 50},
+        simulation={"t_end": 400.0},
     )
 
 
@@ -390,6 +426,7 @@ def overfly(avoid_other_platforms: bool = True) -> Scenario:
 
 BUILTIN = {
     "paper": paper,
+    "paper-realizable": paper_realizable,
     "single": single,
     "crossing": crossing,
     "swapped": swapped,

@@ -63,6 +63,24 @@ STUDY_DB = "study.db"
 STUDY_NAME = "uavland-tune"
 
 
+def current_values(scenario: Scenario, space: Mapping) -> dict[str, float] | None:
+    """The scenario's own value of each parameter of ``space``, or None if one is not a single
+    number (a per-wall list, an attraction radius that is off) or lies outside its range."""
+    gains, attraction = scenario.gains, scenario.attraction
+    values = {}
+    for key, (low, high) in space.items():
+        kind, _, name = key.partition(".")
+        if kind in ("delta_uav", "delta_platform"):
+            value = np.broadcast_to(np.asarray(getattr(gains, kind), dtype=float), (3,))
+            value = value["xyz".index(name)]
+        else:
+            value = getattr(gains if kind == "gains" else attraction, name)
+        if not isinstance(value, (int, float, np.floating)) or not low <= value <= high:
+            return None
+        values[key] = float(value)
+    return values
+
+
 def tune_settings(
     base: Scenario,
     space: Mapping,
@@ -189,7 +207,8 @@ def tune(
     trials: finished trials wanted in the study (>= 1; a rerun with more continues it).
     space: name -> (low, high) (default :data:`DEFAULT_SPACE`). margin: the clearance every
     kind must keep (m, >= 0). ground_tol: the height change a platform may have (m, >= 0).
-    start: values of the first trial (a first guess; names of ``space``).
+    start: values of the first trial (a first guess; names of ``space``); None: the
+    scenario's own values when every one of them lies inside the space (:func:`current_values`).
     robust: 0 runs each trial once with the scenario's own disturbance seed; K >= 1 runs it
     K times with seeds from :func:`trial_seeds` (objective and constraints: the worst of K).
     seed: seeds the sampler and those seeds.
@@ -210,7 +229,9 @@ def tune(
         ):
             raise InputError(name, f"must be a finite number >= 0, got {value!r}")
     space = _check_space(DEFAULT_SPACE if space is None else space)
-    if start is not None:
+    if start is None:
+        start = current_values(scenario, space)
+    else:
         for key, value in start.items():
             low, high = space.get(key, (math.nan, math.nan))
             if not (isinstance(value, (int, float)) and low <= value <= high):
