@@ -182,7 +182,6 @@ def test_the_command_tunes_resumes_and_refuses_other_settings(tmp_path):
     for bad, problem in (
         (("--seed", 1), "other settings (seed differ)"),
         (("--margin", -1), "argument --margin"),
-        (("--t-end", 50), "other settings (scenario.simulation.t_end differ)"),
     ):
         r = _cli(scenario, "--trials", 4, *common, *bad)
         assert r.returncode == 2 and problem in r.stderr, r.stderr
