@@ -2,10 +2,13 @@
 run one by one in a loop in this process, on the same scenario, seed and uncertainties.
 
     python benchmarks/robustness.py [--trials 200] [--t-end 300] [--workers 2]
+    python benchmarks/robustness.py --scenario examples/paper-realizable-disturbed.yaml \
+        --trials 1000 --t-end 400 --jitter 0.2 --gain-scale 0.05 --json robustness_realizable
 
-The scenario is examples/soft-50hz.yaml (Table I, platform damping 10 1/s, 50 Hz controller,
-sensor noise and wind) with --jitter-uav 0.5 --jitter-platform 0.5 --gain-scale 0.2. Prints
-the numbers and saves them to benchmarks/robustness.json. Both arms write the same rows (the
+The default scenario is examples/soft-50hz.yaml (Table I, platform damping 10 1/s, 50 Hz
+controller, sensor noise and wind) with --jitter-uav 0.5 --jitter-platform 0.5 --gain-scale
+0.2 (--jitter and --gain-scale set them). Prints the numbers and saves them to
+benchmarks/robustness.json (--json NAME: benchmarks/NAME.json). Both arms write the same rows (the
 loop into its own dataset), which the script checks.
 """
 
@@ -30,12 +33,18 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--t-end", type=float, default=300.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--scenario", default=str(HERE.parent / "examples" / "soft-50hz.yaml"))
+    parser.add_argument("--jitter", type=float, default=0.5, help="m, UAVs and platforms")
+    parser.add_argument("--gain-scale", type=float, default=0.2)
+    parser.add_argument("--json", default="robustness", help="benchmarks/NAME.json")
     args = parser.parse_args()
-    base = load_scenario(HERE.parent / "examples" / "soft-50hz.yaml")
+    base = load_scenario(args.scenario)
     base = base.model_copy(
         update={"simulation": base.simulation.model_copy(update={"t_end": args.t_end})}
     )
-    unc = rb.Uncertainties(jitter_uav=0.5, jitter_platform=0.5, gain_scale=0.2)
+    unc = rb.Uncertainties(
+        jitter_uav=args.jitter, jitter_platform=args.jitter, gain_scale=args.gain_scale
+    )
     rb.trial_row(base, unc, 0, 0)  # numba kernels loaded before timing
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
@@ -57,6 +66,8 @@ def main() -> None:
     ]
     s = study.stats
     out = {
+        "scenario": base.name,
+        "uncertainties": {"jitter": args.jitter, "gain_scale": args.gain_scale},
         "trials": args.trials,
         "t_end_s": args.t_end,
         "workers": args.workers,
@@ -75,7 +86,7 @@ def main() -> None:
     }
     for key, value in out.items():
         print(f"{key:>20}: {value}")
-    (HERE / "robustness.json").write_text(json.dumps(out, indent=2) + "\n")
+    (HERE / f"{args.json}.json").write_text(json.dumps(out, indent=2) + "\n")
 
 
 if __name__ == "__main__":

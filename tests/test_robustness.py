@@ -229,3 +229,53 @@ def test_killed_study_resumes_row_for_row(tmp_path):
         report=False,
     )
     assert _without_wall(rows) == _without_wall(whole.rows)
+
+
+def test_radius_and_target_jitter_leave_the_other_draws_as_they_were():
+    base = _soft(t_end=5.0, disturbed=False)
+    plain = rb.Uncertainties(jitter_uav=0.5, jitter_platform=0.5, gain_scale=0.2)
+    more = rb.Uncertainties(0.5, 0.5, 0.2, radius_scale=0.1, jitter_target=2.0)
+    a, b = (rb.trial_scenario(base, u, 3, 4) for u in (plain, more))
+    assert a.gains == b.gains
+    for pa, pb, p0 in zip(a.pairs, b.pairs, base.pairs, strict=True):
+        assert (pa.uav.position, pa.platform.position) == (pb.uav.position, pb.platform.position)
+        assert (pa.uav.radius, pa.platform.radius) == (p0.uav.radius, p0.platform.radius)
+        for kind in ("uav", "platform"):
+            ratio = getattr(pb, kind).radius / getattr(p0, kind).radius
+            assert 0.9 <= ratio <= 1.1 and ratio != 1
+        assert pb.target.position[2] == p0.target.position[2]  # targets stay on the ground
+        assert pb.target.position[:2] != p0.target.position[:2]
+    # off, the new uncertainties are not in a study's settings: older study folders resume
+    assert set(rb.study_settings(base, 3, 1, plain)["uncertainties"]) == {
+        "jitter_uav", "jitter_platform", "gain_scale"
+    }  # fmt: skip
+
+
+def test_a_study_file_declares_the_uncertainties_and_flags_override_it(tmp_path):
+    good = tmp_path / "study.yaml"
+    good.write_text("uncertainties: {jitter_uav: 0.2, radius_scale: 0.05}\n")
+    assert rb.load_study_file(good) == rb.Uncertainties(jitter_uav=0.2, radius_scale=0.05)
+    for text, problem in (
+        ("uncertainties: {jiter_uav: 1}\n", r"uncertainties\.jiter_uav: unknown .*'jitter_uav'"),
+        ("uncertainties: {radius_scale: 1.5}\n", r"uncertainties\.radius_scale: must be below 1"),
+        ("trials: 3\n", r"trials: a study file has one section"),
+    ):
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(text)
+        with pytest.raises(InputError, match=problem):
+            rb.load_study_file(bad)
+    scenario = tmp_path / "soft.yaml"
+    save_scenario(_soft(t_end=2.0, disturbed=False), scenario)
+    out = tmp_path / "s"
+    r = _cli("robustness", scenario, "--trials", 1, "--out", out, "--study", good,
+             "--gain-scale", 0.1, "--scheduler", "synchronous", "-q")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    import json
+
+    settings = json.loads((out / rb.PARTS / "_manifest.json").read_text())["settings"]
+    assert settings["uncertainties"] == {
+        "jitter_uav": 0.2, "jitter_platform": 0.0, "gain_scale": 0.1, "radius_scale": 0.05
+    }  # fmt: skip
+    r = _cli("robustness", scenario, "--trials", 1, "--out", tmp_path / "t", "--study", bad)
+    assert r.returncode == 2 and "a study file has one section" in r.stderr
+    assert not (tmp_path / "t").exists()

@@ -303,16 +303,26 @@ def build_parser() -> _Parser:
         rob.add_argument(
             flag,
             type=_nonnegative,
-            default=0.0,
             metavar="M",
             help=f"std (m) of the {what}s' initial-position jitter per axis (0)",
         )
     rob.add_argument(
-        "--gain-scale",
+        "--gain-scale", type=_nonnegative, metavar="F", help="each gain times U(1-F, 1+F), F < 1"
+    )
+    rob.add_argument(
+        "--radius-scale",
         type=_nonnegative,
-        default=0.0,
         metavar="F",
-        help="each gain times U(1-F, 1+F), F < 1 (0)",
+        help="each UAV and platform radius times U(1-F, 1+F), F < 1 (0)",
+    )
+    rob.add_argument(
+        "--jitter-target", type=_nonnegative, metavar="M", help="std (m) of target x, y jitter"
+    )
+    rob.add_argument(
+        "--study",
+        type=Path,
+        metavar="FILE",
+        help="YAML study file: uncertainties: {jitter_uav: M, ...}; flags given override it",
     )
     _add_simulation_options(rob)
     _option(rob, "rate")

@@ -6,6 +6,7 @@ Each ``_cmd_*`` takes the parsed arguments and returns the exit status; bad inpu
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -320,8 +321,14 @@ def _cmd_robustness(args) -> int:
 
     scenario, _ = _resolve_scenario(args.scenario)
     scenario = _with_run_options(scenario, args)
+    base = rb.Uncertainties() if args.study is None else rb.load_study_file(args.study)
+    flags = {
+        name: getattr(args, name)
+        for name in ("jitter_uav", "jitter_platform", "gain_scale", "radius_scale", "jitter_target")
+        if getattr(args, name) is not None
+    }
     try:
-        uncertainties = rb.Uncertainties(args.jitter_uav, args.jitter_platform, args.gain_scale)
+        uncertainties = dataclasses.replace(base, **flags)
     except InputError as exc:
         raise InputError("--" + exc.path.replace("_", "-"), exc.problem) from None
     scheduler = dask_scheduler(args.scheduler)

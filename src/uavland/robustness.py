@@ -8,7 +8,8 @@
 Trial k of a study with seed S draws everything from ``numpy.random.SeedSequence(S,
 spawn_key=(k,))`` (what ``SeedSequence(S).spawn(...)[k]`` gives): the trial's seed (a
 uint32, written into ``disturbances.seed``, so sensor noise, gusts and dropouts are drawn
-from it) and the uncertainties (initial-position jitter per body kind, gain perturbation).
+from it) and the uncertainties (initial-position jitter per body kind, gain and radius
+perturbations, target jitter; :class:`Uncertainties`, or a study file, :func:`load_study_file`).
 So a trial's row depends only on (scenario, uncertainties, S, k): the same on 1 or N workers
 and after a resume. Each trial is one :func:`uavland.simulate` of the trial's scenario
 (:func:`trial_scenario`), which is a valid scenario file: ``uavland run`` replays it exactly.
@@ -48,6 +49,7 @@ __all__ = [
     "trial_row",
     "is_success",
     "study_settings",
+    "load_study_file",
     "PARTS",
 ]
 
@@ -63,23 +65,62 @@ class Uncertainties:
         platform's initial position.
     gain_scale: F in [0, 1): every scenario gain (each component of the vector ones) is
         multiplied by its own factor drawn uniformly from [1 - F, 1 + F].
+    radius_scale: F in [0, 1): every UAV's and platform's radius times its own U(1 - F, 1 + F).
+    jitter_target: std (m) of a Gaussian added to x and y of each platform's target (z stays:
+        the targets lie on the ground plane).
     """
 
     jitter_uav: float = 0.0
     jitter_platform: float = 0.0
     gain_scale: float = 0.0
+    radius_scale: float = 0.0
+    jitter_target: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("jitter_uav", "jitter_platform", "gain_scale"):
+        for name in _UNCERTAINTIES:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(name, f"expected a number, got {value!r}")
             if not math.isfinite(value) or value < 0:
                 raise InputError(name, f"must be a finite number >= 0, got {value}")
-        if self.gain_scale >= 1:
+        for name, what in (("gain_scale", "gains"), ("radius_scale", "radii")):
+            if getattr(self, name) >= 1:
+                raise InputError(
+                    name, f"must be below 1 ({what} stay > 0), got {getattr(self, name)}"
+                )
+
+
+_UNCERTAINTIES = ("jitter_uav", "jitter_platform", "gain_scale", "radius_scale", "jitter_target")
+# Added later: left out of a study's settings while off, so older study folders still resume.
+_LATER = ("radius_scale", "jitter_target")
+
+
+def load_study_file(path: str | os.PathLike) -> Uncertainties:
+    """A study file: YAML/JSON ``uncertainties: {jitter_uav: 0.2, gain_scale: 0.05, ...}``
+    (the :class:`Uncertainties` fields, each optional). InputError naming a bad field."""
+    from uavland.fileformat import read_document, suggest
+
+    data = read_document(path)
+    if not isinstance(data, dict) or set(data) - {"uncertainties"}:
+        extra = sorted(set(data) - {"uncertainties"}) if isinstance(data, dict) else []
+        raise InputError(
+            f"{path}: {extra[0]}" if extra else str(path),
+            "a study file has one section, uncertainties: {jitter_uav: M, ...}",
+        )
+    values = data.get("uncertainties") or {}
+    if not isinstance(values, dict):
+        raise InputError(f"{path}: uncertainties", "expected a mapping of name: value")
+    for key in values:
+        if key not in _UNCERTAINTIES:
             raise InputError(
-                "gain_scale", f"must be below 1 (gains stay > 0), got {self.gain_scale}"
+                f"{path}: uncertainties.{key}",
+                f"unknown uncertainty{suggest(str(key), _UNCERTAINTIES)}; "
+                f"one of {', '.join(_UNCERTAINTIES)}",
             )
+    try:
+        return Uncertainties(**values)
+    except InputError as exc:
+        raise InputError(f"{path}: uncertainties.{exc.path}", exc.problem) from None
 
 
 def trial_seed(seed: int, trial: int) -> int:
@@ -113,6 +154,17 @@ def trial_scenario(base: Scenario, uncertainties: Uncertainties, seed: int, tria
             data["gains"][name] = [float(v * f) for v, f in zip(value, factors, strict=True)]
         else:
             data["gains"][name] = float(value * rng.uniform(1 - scale, 1 + scale))
+    # drawn after the others, and only when on: switching one on leaves the draws before it
+    if uncertainties.radius_scale > 0:
+        f = uncertainties.radius_scale
+        for pair in data["pairs"]:
+            for kind in ("uav", "platform"):
+                pair[kind]["radius"] = float(pair[kind]["radius"] * rng.uniform(1 - f, 1 + f))
+    if uncertainties.jitter_target > 0:
+        for pair in data["pairs"]:
+            dx, dy = rng.normal(0.0, 1.0, 2) * uncertainties.jitter_target
+            x, y, z = pair["target"]["position"]
+            pair["target"]["position"] = [float(x + dx), float(y + dy), float(z)]
     data["name"] = f"{base.name}[trial {trial} of seed {seed}]"
     return scenario_from_data(data)
 
@@ -166,7 +218,9 @@ def study_settings(base: Scenario, trials: int, seed: int, uncertainties: Uncert
         "scenario": base.model_dump(mode="json"),
         "trials": trials,
         "seed": seed,
-        "uncertainties": asdict(uncertainties),
+        "uncertainties": {
+            k: v for k, v in asdict(uncertainties).items() if k not in _LATER or v != 0
+        },
     }
 
 
