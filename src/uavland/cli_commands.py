@@ -66,9 +66,10 @@ def _resolve_scenario(spec: str):
 def _cmd_list(args) -> int:
     from uavland import scenarios
 
+    width = max(len(name) for name in scenarios.names())
     for name in scenarios.names():
         doc = (scenarios.BUILTIN[name].__doc__ or "").strip().splitlines()
-        print(f"{name:<10} {doc[0] if doc else ''}")
+        print(f"{name:<{width}} {doc[0] if doc else ''}")
     return EXIT_OK
 
 

@@ -66,7 +66,7 @@ def paper() -> Scenario:
 
 
 def paper_realizable() -> Scenario:
-    """Table I's geometry with gains tuned (``uavland tune``) for a Crazyflie and a Jackal at 50 Hz.
+    """Table I's geometry with gains tuned by uavland tune for a Crazyflie and a Jackal at 50 Hz.
 
     Every body, target and obstacle as in :func:`paper`; ``vehicles: {uav: crazyflie, platform:
     jackal}`` (9.32 m/s^2 / 3 m/s and 2.5 m/s^2 / 2 m/s), a 50 Hz sampled controller, t_end
