@@ -4,8 +4,8 @@
 single ``simulate()`` gives that trial's objective again). ``trials.csv`` has one row per
 trial of the study database. ``report.html`` is self-contained (plotly.js inline, as the run
 and robustness reports) with optuna's optimisation-history and parameter-importance plots
-(``optuna.visualization``, fANOVA importances) and the best trial's numbers. Each file is
-written atomically.
+(``optuna.visualization``; PED-ANOVA importances, optuna's default) and the best trial's
+numbers. Each file is written atomically.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def _plots(study) -> str:
     parts = []
     for title, make in (
         ("Optimisation history", vis.plot_optimization_history),
-        ("Parameter importance (fANOVA, on the objective)", vis.plot_param_importances),
+        ("Parameter importance (PED-ANOVA, on the objective)", vis.plot_param_importances),
     ):
         try:
             fig = make(study)
