@@ -153,6 +153,8 @@ def test_bad_settings_are_errors_and_write_nothing(tmp_path):
         _run(tmp_path / "new", 2, start={"delta_platform.x": 50.0})
     with pytest.raises(InputError, match="trials"):
         _run(tmp_path / "new", 0)
+    with pytest.raises(InputError, match="robust: the scenario has no seeded disturbance"):
+        _run(tmp_path / "new", 2, robust=3)
     assert not (tmp_path / "new").exists()
     assert sorted(p.name for p in out.iterdir()) == before
     assert (out / STUDY_DB).read_bytes() == db

@@ -71,6 +71,12 @@ def cmd_tune(args) -> int:
                 batch_size=args.batch,
                 progress=progress,
             )
+    except InputError as exc:  # name the flag or file the user wrote
+        if exc.path in ("trials", "seed", "margin", "ground_tol", "robust"):
+            raise InputError("--" + exc.path.replace("_", "-"), exc.problem) from None
+        if exc.path.startswith("space") and args.space is not None:
+            raise InputError(f"{args.space}: {exc.path}", exc.problem) from None
+        raise
     except KeyboardInterrupt:
         print(
             f"\ninterrupted; finished trials kept in {args.out / tuning.STUDY_DB}, the same "

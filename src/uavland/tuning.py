@@ -229,6 +229,11 @@ def tune(
         ):
             raise InputError(name, f"must be a finite number >= 0, got {value!r}")
     space = _check_space(DEFAULT_SPACE if space is None else space)
+    if robust and not (scenario.disturbances.active or scenario.control.dropout > 0):
+        raise InputError(
+            "robust", "the scenario has no seeded disturbance (noise, wind, mismatch, dropout)"
+            "; its K runs would be the same"
+        )  # fmt: skip
     if start is None:
         start = current_values(scenario, space)
     else:
