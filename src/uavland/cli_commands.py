@@ -6,6 +6,7 @@ Each ``_cmd_*`` takes the parsed arguments and returns the exit status; bad inpu
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -65,9 +66,10 @@ def _resolve_scenario(spec: str):
 def _cmd_list(args) -> int:
     from uavland import scenarios
 
+    width = max(len(name) for name in scenarios.names())
     for name in scenarios.names():
         doc = (scenarios.BUILTIN[name].__doc__ or "").strip().splitlines()
-        print(f"{name:<10} {doc[0] if doc else ''}")
+        print(f"{name:<{width}} {doc[0] if doc else ''}")
     return EXIT_OK
 
 
@@ -298,27 +300,39 @@ def _cmd_sweep(args) -> int:
 
 
 # -- robustness -------------------------------------------------------------------------------
+def dask_scheduler(name: str):
+    """--scheduler: a local Dask scheduler's name, or a ``dask.distributed.Client`` for an
+    address (InputError if it cannot connect)."""
+    if name in ("processes", "threads", "synchronous"):
+        return name
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise InputError(
+            "--scheduler", "a cluster address needs pip install 'uavland[cluster]'"
+        ) from None
+    try:
+        return Client(name, timeout=10)
+    except (OSError, ValueError) as exc:
+        raise InputError("--scheduler", f"cannot connect to {name}: {exc}") from None
+
+
 def _cmd_robustness(args) -> int:
     from uavland import robustness as rb
 
     scenario, _ = _resolve_scenario(args.scenario)
     scenario = _with_run_options(scenario, args)
+    base = rb.Uncertainties() if args.study is None else rb.load_study_file(args.study)
+    flags = {
+        name: getattr(args, name)
+        for name in ("jitter_uav", "jitter_platform", "gain_scale", "radius_scale", "jitter_target")
+        if getattr(args, name) is not None
+    }
     try:
-        uncertainties = rb.Uncertainties(args.jitter_uav, args.jitter_platform, args.gain_scale)
+        uncertainties = dataclasses.replace(base, **flags)
     except InputError as exc:
         raise InputError("--" + exc.path.replace("_", "-"), exc.problem) from None
-    scheduler = args.scheduler
-    if scheduler not in ("processes", "threads", "synchronous"):
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise InputError(
-                "--scheduler", "a cluster address needs pip install 'uavland[cluster]'"
-            ) from None
-        try:
-            scheduler = Client(scheduler, timeout=10)
-        except (OSError, ValueError) as exc:
-            raise InputError("--scheduler", f"cannot connect to {args.scheduler}: {exc}") from None
+    scheduler = dask_scheduler(args.scheduler)
     if not args.out.exists():
         check_writable(args.out)
     show_bar = not args.quiet and sys.stderr.isatty()
