@@ -95,6 +95,35 @@ def test_neighbour_pairs_equal_brute_force():
     assert len(got) > 50  # the check is not vacuous
 
 
+
+@pytest.mark.parametrize("spread", [100.0, 20.0])  # 20: crowded rows refill the scan buffers
+def test_verlet_lists_equal_brute_force(spread):
+    """The three Verlet lists of one rebuild: the same-kind lists are neighbour_pairs' own (in
+    its order), the cross list is every (UAV i, platform j != i) pair within the radius, also
+    for UAVs above the platforms' box or beside it (outside their cell grid)."""
+    from uavland.model.kernels.pairs import cross_pairs, verlet_lists
+
+    rng = np.random.default_rng(4)
+    n, radius = 400, 9.0
+    uav = rng.uniform(0, spread, size=(n, 3))
+    platform = rng.uniform(0, spread, size=(n, 3))
+    platform[:, 2] *= 0.5
+    top = platform[:, 2].max()
+    uav[: n // 4, 2] = top + rng.uniform(0.0, 8.0, n // 4)  # above the platforms' box
+    uav[n // 4 : n // 2, 0] -= spread  # beside it
+    uu, vv, cross = verlet_lists(uav, platform, radius)
+    np.testing.assert_array_equal(uu, neighbour_pairs(uav, radius))
+    np.testing.assert_array_equal(vv, neighbour_pairs(platform, radius))
+    np.testing.assert_array_equal(cross, cross_pairs(uav, platform, radius))
+    d = np.linalg.norm(uav[:, None] - platform[None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    i, j = np.nonzero(d < radius)
+    want = set(zip(i.tolist(), j.tolist(), strict=True))
+    assert {tuple(p) for p in cross.tolist()} == want
+    assert len(cross) == len(want)  # each pair once
+    outside = (uav[cross[:, 0], 2] > top) | (uav[cross[:, 0], 0] < 0.0)
+    assert len(want) > 50 and np.any(outside)  # not vacuous; UAVs outside the box too
+
 # --- the interaction-radius cut ------------------------------------------------------------------
 
 

@@ -17,8 +17,7 @@ from uavland.model.kernels.pairs import (
     _gather_gain,
     _max_move2,
     _max_move2_par,
-    cross_pairs,
-    neighbour_pairs,
+    verlet_lists,
 )
 from uavland.model.kernels.precond import (
     block_schur_apply,
@@ -193,12 +192,7 @@ class Kernels:
         if held is not None and moved(x, held[1]) < (0.5 * skin) ** 2:
             return held[0], False
         blocks = x.reshape(self.n, 4, 3)
-        reach = radius + skin
-        lists = (
-            neighbour_pairs(blocks[:, 0], reach),
-            neighbour_pairs(blocks[:, 2], reach),
-            cross_pairs(blocks[:, 0], blocks[:, 2], reach),
-        )
+        lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin)
         self._verlet_lists[key] = (lists, x.copy())
         return lists, True
 

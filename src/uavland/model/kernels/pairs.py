@@ -49,11 +49,47 @@ def _scan_rows(pos, i0, i1, cx, dims, start, order, r2, out):
     return k
 
 
-@_pjit
-def _cell_pairs(pos, radius_cut):
-    """Unordered pairs (i < j) of rows of pos (m, 3) closer than radius_cut, via a cell list;
-    in row order i, each row's partners in the order the cells are scanned (whatever the
-    thread count: blocks of rows are scanned in parallel and joined in order)."""
+@_inline
+def _scan_cross(upos, ppos, i0, i1, lo, radius_cut, dims, start, order, r2, out):
+    """The pairs (UAV i, platform j != i) closer than sqrt(r2) for rows i0 <= i < i1 of upos
+    (n, 3), the platforms ppos (n, 3) in the cell list (lo, dims, start, order) of
+    :func:`_cell_grid`, into out (cap, 2): their count, or -1 when out is too small.
+
+    A platform within radius_cut of a UAV lies in one of the 27 cells around the UAV's own
+    (unclamped) cell of that grid, so a UAV outside the platforms' box scans only the cells
+    next to it, or none."""
+    k = 0
+    cap = out.shape[0]
+    for i in range(i0, i1):
+        c0 = int(np.floor((upos[i, 0] - lo[0]) / radius_cut))
+        c1 = int(np.floor((upos[i, 1] - lo[1]) / radius_cut))
+        c2 = int(np.floor((upos[i, 2] - lo[2]) / radius_cut))
+        for gx in range(max(c0 - 1, 0), min(c0 + 2, dims[0])):
+            for gy in range(max(c1 - 1, 0), min(c1 + 2, dims[1])):
+                for gz in range(max(c2 - 1, 0), min(c2 + 2, dims[2])):
+                    c = (gx * dims[1] + gy) * dims[2] + gz
+                    for s in range(start[c], start[c + 1]):
+                        j = order[s]
+                        if j == i:
+                            continue
+                        d2 = 0.0
+                        for a in range(3):
+                            t = upos[i, a] - ppos[j, a]
+                            d2 += t * t
+                        if d2 < r2:
+                            if k == cap:
+                                return -1
+                            out[k, 0] = i
+                            out[k, 1] = j
+                            k += 1
+    return k
+
+
+@_jit
+def _cell_grid(pos, radius_cut):
+    """The cell list of the rows of pos (m, 3): cubes of side radius_cut over their bounding
+    box. (lo (3,), dims (3,), each row's cell (m, 3), start (ncell + 1,), order (m,)): the
+    rows in cell c are order[start[c]:start[c + 1]]."""
     m = pos.shape[0]
     lo = np.empty(3)
     hi = np.empty(3)
@@ -76,6 +112,25 @@ def _cell_pairs(pos, radius_cut):
         start[cell[i] + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
+    return lo, dims, cx, start, order
+
+
+@_jit
+def _joined(found, count):
+    """The first count[b] rows of each block found[b] (B, room, 2), one after the other."""
+    out = np.empty((count.sum(), 2), dtype=np.int64)
+    k = 0
+    for blk in range(found.shape[0]):
+        out[k : k + count[blk]] = found[blk, : count[blk]]
+        k += count[blk]
+    return out
+
+
+@_pjit
+def _grid_pairs(pos, radius_cut, grid):
+    """:func:`_cell_pairs` on a cell list ``grid`` of pos already built by _cell_grid."""
+    _, dims, cx, start, order = grid
+    m = pos.shape[0]
     r2 = radius_cut * radius_cut
     B = _SCAN_BLOCKS
     room = _SCAN_ROOM * ((m + B - 1) // B) + 16
@@ -88,12 +143,37 @@ def _cell_pairs(pos, radius_cut):
                 pos, blk * m // B, (blk + 1) * m // B, cx, dims, start, order, r2, found[blk]
             )
         room *= 2
-    out = np.empty((count.sum(), 2), dtype=np.int64)
-    k = 0
-    for blk in range(B):
-        out[k : k + count[blk]] = found[blk, : count[blk]]
-        k += count[blk]
-    return out
+    return _joined(found, count)
+
+
+@_pjit
+def _grid_cross(upos, ppos, radius_cut, pgrid):
+    """The (UAV i, platform j != i) pairs (K, 2) closer than radius_cut, the platforms ppos in
+    their cell list pgrid (:func:`_cell_grid`); in UAV order i, each UAV's platforms in the
+    order the cells are scanned."""
+    lo, dims, _, start, order = pgrid
+    n = upos.shape[0]
+    r2 = radius_cut * radius_cut
+    B = _SCAN_BLOCKS
+    room = _SCAN_ROOM * ((n + B - 1) // B) + 16
+    count = np.full(B, -1, dtype=np.int64)
+    found = np.empty((B, 1, 2), dtype=np.int64)
+    while count.min() < 0:  # a crowded block: again with twice the room
+        found = np.empty((B, room, 2), dtype=np.int64)
+        for blk in nb.prange(B):
+            i0, i1 = blk * n // B, (blk + 1) * n // B
+            count[blk] = _scan_cross(
+                upos, ppos, i0, i1, lo, radius_cut, dims, start, order, r2, found[blk]
+            )
+        room *= 2
+    return _joined(found, count)
+
+
+def _cell_pairs(pos: np.ndarray, radius_cut: float) -> np.ndarray:
+    """Unordered pairs (i < j) of rows of pos (m, 3) closer than radius_cut, via a cell list;
+    in row order i, each row's partners in the order the cells are scanned (whatever the
+    thread count: blocks of rows are scanned in parallel and joined in order)."""
+    return _grid_pairs(pos, radius_cut, _cell_grid(pos, radius_cut))
 
 
 @_jit
@@ -122,31 +202,33 @@ def _all_cross(n):
     return out
 
 
-@_jit
-def _cross_of(both, n):
-    """The (UAV i, platform j != i) pairs among pairs (a < b) of rows of [UAVs; platforms]."""
-    keep = 0
-    for k in range(both.shape[0]):
-        if both[k, 0] < n <= both[k, 1] and both[k, 1] - n != both[k, 0]:
-            keep += 1
-    out = np.empty((keep, 2), dtype=np.int64)
-    keep = 0
-    for k in range(both.shape[0]):
-        if both[k, 0] < n <= both[k, 1] and both[k, 1] - n != both[k, 0]:
-            out[keep, 0] = both[k, 0]
-            out[keep, 1] = both[k, 1] - n
-            keep += 1
-    return out
-
-
 def cross_pairs(uav_pos: np.ndarray, platform_pos: np.ndarray, radius: float | None) -> np.ndarray:
     """Ordered (UAV i, platform j != i) pairs (K, 2) whose centres are closer than ``radius``
     (all n (n - 1) of them for None); uav_pos, platform_pos (n, 3) m."""
     n = uav_pos.shape[0]
     if radius is None:
         return _all_cross(n)
-    both = np.ascontiguousarray(np.vstack([uav_pos, platform_pos]), dtype=float)
-    return _cross_of(_cell_pairs(both, float(radius)), n)
+    u = np.ascontiguousarray(uav_pos, dtype=float)
+    p = np.ascontiguousarray(platform_pos, dtype=float)
+    return _grid_cross(u, p, float(radius), _cell_grid(p, float(radius)))
+
+
+def verlet_lists(
+    uav_pos: np.ndarray, platform_pos: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(UAV pairs i < j, platform pairs i < j, (UAV i, platform j != i) pairs), (K, 2) each,
+    of the centres closer than ``radius``; uav_pos, platform_pos (n, 3) m.
+
+    The same lists as :func:`neighbour_pairs` of each kind and :func:`cross_pairs`, with the
+    platforms' cell list built once for both of theirs: the cross scan looks each UAV up in
+    it, instead of a cell list of all 2 n centres whose same-kind pairs were thrown away
+    (which had tripled the cost of a rebuild).
+    """
+    r = float(radius)
+    u = np.ascontiguousarray(uav_pos, dtype=float)
+    p = np.ascontiguousarray(platform_pos, dtype=float)
+    pgrid = _cell_grid(p, r)
+    return _cell_pairs(u, r), _grid_pairs(p, r, pgrid), _grid_cross(u, p, r, pgrid)
 
 
 @_inline
