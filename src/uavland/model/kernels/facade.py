@@ -37,6 +37,9 @@ LAW_CODES = {"exact": 0, "paper": 1, "relative": 2}
 # The collision root function is min(gap, EVENT_GAP_CAP) (metres): see Kernels.event_gap.
 EVENT_GAP_CAP = 1.0
 EVENT_SKIN = 10.0  # metres of Verlet skin for the event's pair list
+# Kernels.event_gap answers EVENT_GAP_CAP without the gap kernel while it provably is that; this
+# much of the margin (metres) is kept back, far above the rounding of a gap (~1e-13 m)
+EVENT_CLEAR_SLACK = 1e-6
 
 
 @dataclass
@@ -95,6 +98,11 @@ class Kernels:
             psi=c(p.psi, dtype=float),
         )
         self._small_pairs = None
+        # (state x_ref, margin m, event lists) where every listed gap exceeded the cap by more
+        # than margin: see event_gap; None when unknown
+        self._clear: tuple | None = None
+        self.event_calls = 0  # event_gap calls, and those that ran the gap kernel
+        self.event_kernel_calls = 0
         self._max_reach = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
         R = self.interaction_radius
         if R is None:
@@ -336,16 +344,34 @@ class Kernels:
         crossings, but it needs only the pairs of bodies closer than contact + cap: a Verlet
         list (cell list, EVENT_SKIN) for n > 64; capping keeps it continuous as pairs enter
         and leave the list.
+
+        For n > 64 it also skips the gap kernel while the answer is provably the cap. Every gap
+        (wall, obstacle, body pair, the own-platform side gap) moves by at most twice the
+        largest displacement d of any centre. So once the smallest listed gap at x_ref exceeds
+        the cap by m, every listed gap at x is above the cap while 2 d < m (less
+        EVENT_CLEAR_SLACK), and the pairs not listed are beyond contact + cap while the list
+        holds: the value is exactly EVENT_GAP_CAP, as the kernel would give. No contact can be
+        missed; ``event_calls`` and ``event_kernel_calls`` count the calls and the kernel runs.
         """
         x = np.asarray(x, dtype=float)
+        self.event_calls += 1
         if self.n <= 64:  # all pairs are cheaper than building a cell list
             if self._small_pairs is None:
                 self._small_pairs = (*(_all_pairs(self.n),) * 2, _all_cross(self.n))
             lists = self._small_pairs
         else:
             lists = self._verlet(x, "event", self._max_reach + EVENT_GAP_CAP, EVENT_SKIN)[0]
+            clear = self._clear
+            if clear is not None and clear[2] is lists:
+                moved = _max_move2_par if self.threaded else _max_move2
+                if moved(x, clear[0]) < (0.5 * clear[1]) ** 2:
+                    return EVENT_GAP_CAP
+        self.event_kernel_calls += 1
         smallest = _min_gap_par if self.threaded else _min_gap
-        return min(smallest(x, self.n, *self._gap_args(), *lists), EVENT_GAP_CAP)
+        g = float(smallest(x, self.n, *self._gap_args(), *lists))
+        margin = g - EVENT_GAP_CAP - EVENT_CLEAR_SLACK
+        self._clear = (x.copy(), margin, lists) if self.n > 64 and margin > 0 else None
+        return min(g, EVENT_GAP_CAP)
 
     def gaps(self, x: np.ndarray) -> np.ndarray:
         """Smallest gap of each clearance kind, (8,), order of metrics.CLEARANCE_KINDS."""
