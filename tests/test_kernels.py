@@ -95,7 +95,6 @@ def test_neighbour_pairs_equal_brute_force():
     assert len(got) > 50  # the check is not vacuous
 
 
-
 @pytest.mark.parametrize("spread", [100.0, 20.0])  # 20: crowded rows refill the scan buffers
 def test_verlet_lists_equal_brute_force(spread):
     """The three Verlet lists of one rebuild: the same-kind lists are neighbour_pairs' own (in
@@ -123,6 +122,7 @@ def test_verlet_lists_equal_brute_force(spread):
     assert len(cross) == len(want)  # each pair once
     outside = (uav[cross[:, 0], 2] > top) | (uav[cross[:, 0], 0] < 0.0)
     assert len(want) > 50 and np.any(outside)  # not vacuous; UAVs outside the box too
+
 
 # --- the interaction-radius cut ------------------------------------------------------------------
 
