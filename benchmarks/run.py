@@ -5,12 +5,20 @@
     python benchmarks/run.py --quick        # Table I and scaling up to 200 pairs only
     python benchmarks/run.py --huge         # also 10,000 pairs with interaction_radius (minutes)
     python benchmarks/run.py --only table1  # cases whose name starts with a prefix
+    python benchmarks/run.py --only scaling:n=1000 --merge   # rerun some, keep the others
 
 Every case runs in its own interpreter (so "peak RSS" is that case's own peak, interpreter and
 numba included), warm (one untimed run first, then the best of ``--repeat``) unless it is a
 first-call case. The baseline (benchmarks/baseline.py: numpy RHS + scipy Radau with a
 finite-difference Jacobian) is run in the same invocation, so every ratio compares numbers
 taken side by side on the same machine. Timings never enter the test suite.
+
+Every scaling and 10,000-pair case runs twice (issue 15, item 5): "tuned", as the benchmark
+always ran (``Scenario.params`` built outside the timing, ``max_points=200``), and "defaults",
+what a user gets from a plain ``simulate(scenario, t_end, rtol, atol[, interaction_radius])``
+(the scenario made inside the timing, the library's own sampling rule). Table I and the first
+calls are plain ``simulate()`` calls already (``options``: "defaults", or the back-end asked
+for). Each record carries the load average when it ended: the machine may be shared.
 """
 
 from __future__ import annotations
@@ -104,31 +112,35 @@ def run_case(name: str, repeat: int) -> dict:
             rec["states"] = {str(t): _state(r, t).tolist() for t in TABLE1_TIMES}
             rec["landing_times"] = [p.landing_time for p in r.metrics.pairs]
         rec.update(scenario="table1 (n=2, q=2)", backend=arg, n=2)
+        rec["options"] = "defaults" if arg in ("baseline", "cvode") else f"solver={arg}"
     elif kind == "first":  # a fresh interpreter: import + compile/load + one run
         t0 = time.perf_counter()
         r = uavland.simulate(uavland.scenarios.paper())
         rec = _result_record(r, time.perf_counter() - t0)
         rec.update(scenario=f"table1 first call ({arg} numba cache)", backend="cvode", n=2)
+        rec["options"] = "defaults"
     elif kind in ("scaling", "crossover", "huge"):
         opts = dict(item.split("=") for item in arg.split(","))
         n = int(opts["n"])
         solver = opts.get("solver", "cvode")
         radius = float(opts["R"]) if "R" in opts else None
+        # "defaults": what a user gets from a plain simulate(scenario, t_end, rtol, atol[,
+        # interaction_radius]): the scenario (and its Params) made inside the timing, the
+        # library's own sampling. "tuned": Params built outside the timing, max_points=200.
+        mode = opts.get("mode", "tuned")
         t0 = time.perf_counter()
         sc = uavland.scenarios.random(n, 20, seed=0)
         sc.params  # noqa: B018  (built outside the timing)
         build = time.perf_counter() - t0
         t_end = float(opts.get("t_end", 200.0))
+        tuning = {"max_points": 200} if mode == "tuned" else {}
+        if solver != "cvode":
+            tuning["solver"] = solver
 
         def go():
+            scenario = sc if mode == "tuned" else uavland.scenarios.random(n, 20, seed=0)
             return uavland.simulate(
-                sc,
-                t_end=t_end,
-                rtol=1e-6,
-                atol=1e-8,
-                solver=solver,
-                max_points=200,
-                interaction_radius=radius,
+                scenario, t_end=t_end, rtol=1e-6, atol=1e-8, interaction_radius=radius, **tuning
             )
 
         if radius is not None:  # compile/load the cut kernels on a small problem first
@@ -138,7 +150,10 @@ def run_case(name: str, repeat: int) -> dict:
         wall, r = _timed(go, repeat) if n <= 200 else _timed_once(go)
         rec = _result_record(r, wall)
         rec.update(
-            scenario=f"random n={n} q=20 t_end={t_end:g}" + (f" R={radius:g}" if radius else ""),
+            scenario=f"random n={n} q=20 t_end={t_end:g}"
+            + (f" R={radius:g}" if radius else "")
+            + ("" if mode == "tuned" else " (defaults)"),
+            options=mode,
             backend=r.stats.solver + ("" if solver == "cvode" else ""),
             requested=solver,
             n=n,
@@ -149,6 +164,7 @@ def run_case(name: str, repeat: int) -> dict:
         raise SystemExit(f"unknown case {name!r}")
     rec["case"] = name
     rec["peak_rss_mb"] = _peak_mb()
+    rec["load_average"] = os.getloadavg()
     return rec
 
 
@@ -199,12 +215,13 @@ def _cases(args) -> list[str]:
     cases += ["first:warm", "first:cold"]
     top = 200 if args.quick else 1000
     cases += [f"scaling:n={n}" for n in SCALING_N if n <= top]
+    cases += [f"scaling:n={n},mode=defaults" for n in SCALING_N if n <= top]
     cases += [
         f"crossover:n={n},solver={s}" for n in CROSSOVER_N for s in ("cvode-dense", "cvode-krylov")
     ]
     cases += ["crossover:n=200,solver=bdf-sparse"]
     if args.huge:
-        cases += ["huge:n=10000,R=60"]
+        cases += ["huge:n=10000,R=60", "huge:n=10000,R=60,mode=defaults"]
     if args.only:
         cases = [c for c in cases if any(c.startswith(p) for p in args.only)]
     return cases
@@ -250,7 +267,11 @@ def _print_table(records: list[dict]) -> None:
 
 
 def _fit(records: list[dict]) -> dict | None:
-    pts = [(r["n"], r["wall_s"]) for r in records if r.get("case", "").startswith("scaling:")]
+    pts = [
+        (r["n"], r["wall_s"])
+        for r in records
+        if r.get("case", "").startswith("scaling:") and r.get("options") == "tuned"
+    ]
     pts = [p for p in pts if p[0] >= 50]
     if len(pts) < 2:
         return None
@@ -271,6 +292,11 @@ def main(argv=None) -> int:
     ap.add_argument("--huge", action="store_true", help="add 10,000 pairs with R = 60 m")
     ap.add_argument("--only", nargs="*", help="only cases starting with these prefixes")
     ap.add_argument("--output", type=Path, default=RESULTS)
+    ap.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the records of --output whose cases are not rerun (each says when it ran)",
+    )
     args = ap.parse_args(argv)
     if args.case:
         print(json.dumps(run_case(args.case, args.repeat)))
@@ -283,8 +309,13 @@ def main(argv=None) -> int:
         elif name == "first:warm":
             _spawn(name, 1)  # make sure the default cache is populated
         rec = _spawn(name, 1 if name.startswith("first") else args.repeat, env=env)
+        rec["ran"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         records.append(rec)
         print(f"  done {name}: {rec.get('wall_s', rec.get('error'))}", file=sys.stderr, flush=True)
+    if args.merge and args.output.exists():
+        rerun = {r["case"] for r in records}
+        kept = json.loads(args.output.read_text())["records"]
+        records = [r for r in kept if r.get("case") not in rerun] + records
     _agreement(records)
     _print_table(records)
     fit = _fit(records)
