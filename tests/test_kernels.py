@@ -281,8 +281,12 @@ def test_merged_pair_list_is_the_union_of_both_kinds(threaded_case):
     for (i, j), m in zip(idx.tolist(), mask.tolist(), strict=True):
         assert m == ((i, j) in in_uav) + 2 * ((i, j) in in_platform)
     p = threaded.params
-    np.testing.assert_array_equal(gains[:, 0], p.zeta[idx[:, 0], idx[:, 1]])
-    np.testing.assert_array_equal(gains[:, 3], p.psi[idx[:, 1], idx[:, 0]])
+    u, v = (mask & 1) > 0, (mask & 2) > 0  # each kind's gains where it is listed
+    i, j = idx[:, 0], idx[:, 1]
+    np.testing.assert_array_equal(gains[u, 0], p.zeta[i[u], j[u]])
+    np.testing.assert_array_equal(gains[u, 1], p.zeta[j[u], i[u]])
+    np.testing.assert_array_equal(gains[v, 2], p.psi[i[v], j[v]])
+    np.testing.assert_array_equal(gains[v, 3], p.psi[j[v], i[v]])
     assert 0 < np.count_nonzero(mask == 3) < len(mask)  # both kinds and single kinds occur
 
 

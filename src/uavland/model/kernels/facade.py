@@ -7,7 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavland.model.control import ExactGradientLaw, PaperLaw, RelativeLaw
-from uavland.model.kernels.bundles import PLATFORM, UAV, ModelArrays, pair_list
+from uavland.model.kernels.bundles import (
+    PLATFORM,
+    PLATFORM_GAIN,
+    UAV,
+    UAV_GAIN,
+    ModelArrays,
+    pair_list,
+)
 from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into
 from uavland.model.kernels.gaps import _diagnostics, _gaps, _gaps_arg, _min_gap, _min_gap_par
 from uavland.model.kernels.jacobian import _block_jac, _block_jac_par, _dense_jac_into, _force_jac
@@ -172,10 +179,10 @@ class Kernels:
         """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains."""
         self.pairs(x)
         if self._merged is None:
-            idx, mask = _merge_pairs(self._list[UAV], self._list[PLATFORM], self.n)
-            zeta, psi = self._args.zeta, self._args.psi
-            gains = np.hstack([_gather_gain(zeta, idx), _gather_gain(psi, idx)])
-            self._merged = (idx, mask, gains)
+            pl = self._list
+            self._merged = _merge_pairs(
+                pl[UAV], pl[UAV_GAIN], pl[PLATFORM], pl[PLATFORM_GAIN], self.n
+            )
         return self._merged
 
     def cross(self, x: np.ndarray) -> np.ndarray:

@@ -60,13 +60,17 @@ def _pair_term(x, law, i, j, off, c_ij, c_ji, reach, G_i, G_j, cut, buf, col):
 
 
 @_jit
-def _merge_pairs(uav, platform, n):
+def _merge_pairs(uav, uav_gain, platform, platform_gain, n):
     """One list of the pairs in either list (both grouped by their first index i, in
-    increasing i), with a mask per pair: 1 listed for the UAVs, 2 for the platforms, 3 both."""
+    increasing i), with a mask per pair: 1 listed for the UAVs, 2 for the platforms, 3 both,
+    and the gains (K, 4): (zeta_ij, zeta_ji) of the UAV pairs, (psi_ij, psi_ji) of the
+    platform pairs (taken from the per-kind lists, not the dense n x n matrices: each kind's
+    two columns are 0 where its bit of the mask is off, and never read there)."""
     Ku = uav.shape[0]
     Kv = platform.shape[0]
     out = np.empty((Ku + Kv, 2), dtype=np.int64)
     mask = np.empty(Ku + Kv, dtype=np.int64)
+    gain = np.zeros((Ku + Kv, 4))
     slot = np.empty(n, dtype=np.int64)  # where pair (i, j) went, valid while owner[j] == i
     owner = np.full(n, -1, dtype=np.int64)
     k = 0
@@ -78,32 +82,38 @@ def _merge_pairs(uav, platform, n):
             out[k, 0] = i
             out[k, 1] = j
             mask[k] = 1
+            gain[k, 0] = uav_gain[ku, 0]
+            gain[k, 1] = uav_gain[ku, 1]
             slot[j] = k
             owner[j] = i
             k += 1
             ku += 1
         while kv < Kv and platform[kv, 0] == i:
             j = platform[kv, 1]
+            at = k
             if owner[j] == i:
-                mask[slot[j]] = 3
+                at = slot[j]
+                mask[at] = 3
             else:
                 out[k, 0] = i
                 out[k, 1] = j
                 mask[k] = 2
                 k += 1
+            gain[at, 2] = platform_gain[kv, 0]
+            gain[at, 3] = platform_gain[kv, 1]
             kv += 1
-    return out[:k].copy(), mask[:k].copy()
+    return out[:k].copy(), mask[:k].copy(), gain[:k].copy()
 
 
 @_pjit
 def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, buf):
     """:func:`_rhs_into` with an interaction radius, on numba's threads.
 
-    pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs` and
-    :func:`_gather_gain`; buf (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed
-    pair does both of its kinds in one visit, and row i of buf holds both bodies of pair i,
-    which keeps the memory traffic low (measured 1.5 ms against 1.9 ms for the pair terms of
-    one list per kind at n = 10,000)."""
+    pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs`; buf
+    (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed pair does both of its kinds
+    in one visit, and row i of buf holds both bodies of pair i, which keeps the memory
+    traffic low (measured 1.5 ms against 1.9 ms for the pair terms of one list per kind at
+    n = 10,000)."""
     relative = law == 2
     law = 0 if relative else law  # the relative law is assembled from the exact gradient
     f = np.empty((2 * n, 3))
