@@ -312,13 +312,15 @@ def main(argv=None) -> int:
         rec["ran"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         records.append(rec)
         print(f"  done {name}: {rec.get('wall_s', rec.get('error'))}", file=sys.stderr, flush=True)
+    fit = _fit(records)
     if args.merge and args.output.exists():
         rerun = {r["case"] for r in records}
-        kept = json.loads(args.output.read_text())["records"]
+        previous = json.loads(args.output.read_text())
+        kept = previous["records"]
         records = [r for r in kept if r.get("case") not in rerun] + records
+        fit = previous.get("scaling_fit")  # a fit is of one full run, at one load
     _agreement(records)
     _print_table(records)
-    fit = _fit(records)
     if fit:
         print(f"\nwall time ~ n^{fit['exponent']:.2f} for {fit['fit_range']}")
     out = {
