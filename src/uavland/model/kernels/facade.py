@@ -140,12 +140,11 @@ class Kernels:
             pt = np.ascontiguousarray(psi.T, dtype=float)
         else:
             zt = pt = np.zeros((1, 1))
-        kappa = None
-        if self._kappa is not None:
+        if self._kappa is None:  # the paper: the 6-slot list (bundles.pair_list)
+            cross = kappa = None
+        else:
             cross = np.ascontiguousarray(cross, dtype=np.int64)
             kappa = np.ascontiguousarray(self._kappa[cross[:, 0], cross[:, 1]])
-        else:
-            cross = None
         return pair_list(
             uav, _gather_gain(zeta, uav), platform, _gather_gain(psi, platform), zt, pt,
             cross, kappa,
