@@ -367,7 +367,7 @@ def overfly(avoid_other_platforms: bool = True) -> Scenario:
     "uav 0 touched platform 1 at t = 3.65403" (exact law, default tolerances, cvode). With the
     option on (the default of this scenario; kappa = 5) UAV 0 climbs over it: LANDED, landing
     times 816.4 s and 730.3 s, smallest uav_platform gap 2.19 m (compiled kernels on CVODE:
-    1353 steps, 0.06 s; docs/model.md).
+    1353 steps, 0.1 s; docs/model.md).
     """
     return Scenario(
         name="overfly",
