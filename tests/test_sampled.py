@@ -3,6 +3,7 @@ the step-wise Controller."""
 
 from __future__ import annotations
 
+import dataclasses
 from decimal import Decimal, getcontext
 
 import numpy as np
@@ -16,6 +17,7 @@ from uavland import cli
 from uavland.model import control as law_module
 from uavland.model.kernels.sampled import propagate
 from uavland.model.state import unpack
+from uavland.sampled import SAMPLED_MAX_POINTS
 
 
 def _soft(paper, **sections):
@@ -165,8 +167,9 @@ def test_paper_gains_at_50_hz_say_why_they_fail(paper):
 
 
 def test_long_sampled_run_lands_and_reports_l_rise(soft):
-    r = uavland.simulate(soft, rate=100)
-    assert r.t.size == 220_001 and r.status is uavland.Status.LANDED
+    r = uavland.simulate(soft, rate=100)  # 220,000 samples; a plain call records 10,000 rows
+    assert r.t.size <= SAMPLED_MAX_POINTS and r.status is uavland.Status.LANDED
+    np.testing.assert_array_equal(r.t[:5000], np.arange(5000) * (1 / 100))  # sample by sample
     assert "L is not monotone" in r.message  # ZOH breaks dL/dt <= 0 near t = 0
     assert r.stats.solver == "sampled-zoh 100 Hz" and r.stats.steps == 220_000
 
@@ -211,7 +214,7 @@ def test_disturbances_are_reproducible_per_seed(soft):
     [
         ({"control": {"rate": -5}}, "control.rate"),
         ({"control": {"rate": 50, "dropout": 1.0}}, "control.dropout"),
-        ({"control": {"rate": 50, "delay": 0.015}}, "control.delay"),
+        ({"control": {"rate": 50, "delay": -0.01}}, "control.delay"),
         ({"control": {"rate": 50, "saturate": True}}, "control.saturate"),
         ({"control": {"dropout": 0.1}}, "control.dropout"),
         ({"control": {"rate": 50}, "disturbances": {"sensor_noise": {"uav": {"position": -1}}}},
@@ -236,7 +239,7 @@ def test_bad_simulate_keywords_name_the_field(soft):
     with pytest.raises(ValueError, match="^control.dropout"):
         uavland.simulate(soft, rate=50, dropout=1.5)
     with pytest.raises(ValueError, match="^control.delay"):
-        uavland.simulate(soft, rate=50, delay=0.001)
+        uavland.simulate(soft, rate=50, delay=-0.001)
 
 
 def test_max_points_keeps_every_mth_sample_of_the_same_run(soft):
@@ -282,3 +285,61 @@ def test_lyapunov_rate_of_a_sampled_run_is_the_true_right_derivative(soft, tmp_p
     back = uavland.Result.load(r.save(tmp_path / "r.npz"))
     for t in (0.01, 1.234, 4.9):
         np.testing.assert_array_equal(back.state_at(t), r.state_at(t))
+
+
+# -- what is recorded does not change the metrics ---------------------------------------------
+def _limited(soft):
+    """Table I (soft platform damping) with vehicle limits it exceeds, to t = 200 s at 50 Hz:
+    landings, touchdowns, time over limits and a rising L in 10,000 samples."""
+    data = soft.model_dump()
+    data["vehicles"] = {"uav": "px4-1kg", "platform": "jackal"}
+    data["control"] = {"rate": 50.0, "saturate": True}
+    return uavland.Scenario.model_validate(data)
+
+
+def test_thinned_run_has_the_metrics_of_the_fully_recorded_one(soft, tmp_path):
+    s = _limited(soft)
+    full = uavland.simulate(s, t_end=200.0, max_points=10**6)
+    thin = uavland.simulate(s, t_end=200.0, max_points=300)
+    assert full.t.size == 10_001 and thin.t.size <= 300
+    assert full.status is thin.status is uavland.Status.ENVELOPE_EXCEEDED
+    assert full.message == thin.message and "vehicle limits exceeded" in full.message
+    assert thin.metrics.to_dict() == full.metrics.to_dict()
+    m = full.metrics
+    assert m.all_landed and all(p.touchdown_time for p in m.pairs)
+    assert m.pairs[0].platform_time_over_speed > 0
+    back = uavland.Result.load(thin.save(tmp_path / "thin.npz"))
+    assert back.metrics.to_dict() == thin.metrics.to_dict()
+    # the tracked metrics against the same ones computed from every recorded row (no drag:
+    # the rows' Hermite interpolant is the exact solution, to rounding)
+    rows = dataclasses.replace(full, sample_summary=None, _metrics=None).metrics
+    tracked, recomputed = m.to_dict(), rows.to_dict()
+    assert tracked["lyapunov_max_rise"] == pytest.approx(recomputed["lyapunov_max_rise"], rel=1e-12)
+    for key in ("all_landed", "envelope_ok", "envelope_violations"):
+        assert tracked[key] == recomputed[key]
+    assert tracked["min_clearance"] == pytest.approx(recomputed["min_clearance"], rel=1e-12)
+    for mine, theirs in zip(tracked["pairs"], recomputed["pairs"], strict=True):
+        assert mine == pytest.approx(theirs, rel=1e-9, abs=1e-9)
+
+
+# -- a delay that is not a whole number of samples --------------------------------------------
+def test_fractional_delay_uses_the_state_measured_delay_earlier(soft):
+    h, delay = 1 / 50, 0.03  # 1.5 samples
+    r = uavland.simulate(soft, t_end=2.0, rate=50, delay=delay)
+    assert r.scenario.control.delay_samples == 1
+    assert r.scenario.control.delay_fraction == pytest.approx(0.5)
+    assert np.all(r.accel[:2] == 0)  # t_k - delay < 0: nothing measured yet
+    ctrl = uavland.Controller(soft)
+    for k in (2, 3, 17, 60):
+        # the state at t_k - delay from the rows (their interpolant is exact without drag)
+        cmd = ctrl.command(*unpack(r.state_at(k * h - delay)))
+        expected = np.concatenate([cmd.uav_acc, cmd.platform_acc])
+        scale = np.max(np.abs(expected))
+        np.testing.assert_allclose(r.accel[k], expected, rtol=0, atol=1e-9 * scale)
+    # a delay a hair under one sample tends to the one-sample delay (the state a hair after
+    # t_{k-1}; a hair over it would lose the first measurement, at t = 0, instead)
+    one = uavland.simulate(soft, t_end=2.0, rate=50, delay=h)
+    hair = uavland.simulate(soft, t_end=2.0, rate=50, delay=h * (1 - 1e-6))
+    assert hair.scenario.control.delay_fraction > 0 == one.scenario.control.delay_fraction
+    drift = np.max(np.abs(hair.y[-1] - one.y[-1]))
+    assert 0 < drift < 1e-5 * np.max(np.abs(one.y[-1] - one.y[0]))  # measured 1.9e-6

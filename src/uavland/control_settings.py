@@ -9,6 +9,7 @@ above it; its cross-field rules with ``disturbances:`` and ``vehicles:`` are
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 from pydantic import AfterValidator, BaseModel, ConfigDict
@@ -16,6 +17,9 @@ from pydantic import AfterValidator, BaseModel, ConfigDict
 from uavland.numbers import NonNegative, Number, Positive
 
 __all__ = ["ControlSettings"]
+
+# delay * rate within this of a whole number is that whole number of samples
+DELAY_ROUNDING = 1e-9
 
 
 def _below_one(value: float) -> float:
@@ -36,4 +40,14 @@ class ControlSettings(BaseModel):
 
     @property
     def delay_samples(self) -> int:
-        return 0 if self.rate is None else int(round(self.delay * self.rate))
+        """The whole samples of the delay: floor(delay * rate) (to rounding)."""
+        return 0 if self.rate is None else int(math.floor(self.delay * self.rate + DELAY_ROUNDING))
+
+    @property
+    def delay_fraction(self) -> float:
+        """The delay's fraction of a sample beyond :attr:`delay_samples`, in [0, 1) (0 when
+        the delay is a whole number of samples to rounding)."""
+        if self.rate is None:
+            return 0.0
+        fraction = self.delay * self.rate - self.delay_samples
+        return 0.0 if fraction <= DELAY_ROUNDING else float(fraction)

@@ -143,8 +143,33 @@ class Envelope:
 
 
 def envelope(result) -> Envelope:
-    """The :class:`Envelope` of a :class:`uavland.Result` (its ``accel`` and velocities)."""
+    """The :class:`Envelope` of a :class:`uavland.Result` (its ``accel`` and velocities; for a
+    sampled run its ``sample_summary``, which covers every control sample, recorded or not)."""
     n = result.n
+    vehicles = result.scenario.vehicles
+    limits = {
+        "uav_accel": vehicles.uav.max_accel,
+        "uav_speed": vehicles.uav.max_speed,
+        "platform_accel": vehicles.platform.max_accel,
+        "platform_speed": vehicles.platform.max_speed,
+    }
+    summary = getattr(result, "sample_summary", None)
+    if summary is not None:
+        kinds = {"uav": slice(0, n), "platform": slice(n, 2 * n)}
+        spent = {}
+        for key, limit in limits.items():
+            body, what = key.split("_")
+            spent[key] = (
+                None if limit is None else getattr(summary, f"time_over_{what}")[kinds[body]]
+            )
+        return Envelope(
+            uav_peak_accel=summary.peak_accel[:n],
+            uav_peak_speed=summary.peak_speed[:n],
+            platform_peak_accel=summary.peak_accel[n:],
+            platform_peak_speed=summary.peak_speed[n:],
+            time_over=spent,
+            limits=limits,
+        )
     acc = np.linalg.norm(result.accel, axis=-1)  # (T, 2 n)
     speed_u = np.linalg.norm(result.uav_vel, axis=-1)
     speed_p = np.linalg.norm(result.platform_vel, axis=-1)
@@ -153,13 +178,6 @@ def envelope(result) -> Envelope:
         "uav_speed": speed_u,
         "platform_accel": acc[:, n:],
         "platform_speed": speed_p,
-    }
-    vehicles = result.scenario.vehicles
-    limits = {
-        "uav_accel": vehicles.uav.max_accel,
-        "uav_speed": vehicles.uav.max_speed,
-        "platform_accel": vehicles.platform.max_accel,
-        "platform_speed": vehicles.platform.max_speed,
     }
     hold = getattr(result, "sampled", False)
     spent = {

@@ -251,6 +251,68 @@ def _touchdown(result, i: int, near: np.ndarray) -> tuple[float | None, float | 
     return t, _own_gap(result, i, t)[2]
 
 
+def _tracked(result):
+    """The sampled run's per-sample summary when it was tracked with this Result's landing
+    tolerances (uavland.backends.sampled_dense.SampleSummary), else None."""
+    summary = getattr(result, "sample_summary", None)
+    crit = result.landing
+    if summary is None or (summary.position_tol, summary.speed_tol) != (
+        crit.position_tol,
+        crit.speed_tol,
+    ):
+        return None
+    return summary
+
+
+def _pair_margin(s, point_lift: float, crit: LandingCriteria) -> float:
+    """<= 0 where the pair state s (a PairState) meets both landing tolerances."""
+    point = s.platform_pos + np.array([0.0, 0.0, point_lift])
+    err = np.linalg.norm(s.uav_pos - point) / crit.position_tol
+    speed = np.linalg.norm(s.uav_vel - s.platform_vel) / crit.speed_tol
+    return max(err, speed) - 1.0
+
+
+def _tracked_landing_time(result, summary, i: int, landed_at_end: bool) -> float | None:
+    """:func:`_landing_time` over every control sample (the run's SampleSummary): refined on
+    the exact solution over the interval after the last not-landed sample."""
+    last = int(summary.events[0, i])
+    if not landed_at_end or last == summary.samples:
+        return None
+    if last < 0:
+        return float(result.t[0])
+    lift = float(result.scenario.params.platform_radius[i] + result.scenario.params.uav_radius[i])
+    lo, hi = float(summary.segments[0, i, 0]), summary.segment_end(0, i)
+
+    def margin(tt):
+        return _pair_margin(summary.pair_state(0, i, tt), lift, result.landing)
+
+    if margin(lo) > 0 >= margin(hi):
+        return float(brentq(margin, lo, hi, xtol=1e-9))
+    return hi
+
+
+def _tracked_touchdown(result, summary, i: int) -> tuple[float | None, float | None]:
+    """:func:`_touchdown` over every control sample, refined on the exact solution."""
+    first = int(summary.events[1, i])
+    if first < 0:
+        return None, None
+    if first == 0:
+        return float(result.t[0]), _own_gap(result, i, float(result.t[0]))[2]
+    params = result.scenario.params
+    reach = float(params.uav_radius[i] + params.platform_radius[i])
+    tol = result.landing.position_tol
+
+    def gap(tt):
+        s = summary.pair_state(1, i, tt)
+        return float(np.linalg.norm(s.uav_pos - s.platform_pos) - reach) - tol
+
+    lo, t = float(summary.segments[1, i, 0]), summary.segment_end(1, i)
+    if gap(lo) > 0 >= gap(t):
+        t = float(brentq(gap, lo, t, xtol=1e-9))
+    s = summary.pair_state(1, i, t)
+    return t, float(np.linalg.norm(s.uav_vel - s.platform_vel))
+
+
 def compute_metrics(result) -> Metrics:
     """Metrics of a :class:`uavland.result.Result` (consumes the Result only)."""
     params = result.scenario.params
@@ -275,10 +337,17 @@ def compute_metrics(result) -> Metrics:
     near = (np.linalg.norm(rel, axis=-1) - reach <= crit.position_tol) & (
         rel[..., 2] >= pt.LANDING_CAP * reach
     )
+    summary = _tracked(result)
+    if summary is not None:  # a sampled run: over every control sample, recorded or not
+        height_change = summary.max_height_change
     pairs = []
     for i in range(params.n):
-        landing_time = _landing_time(result, i, landed[:, i])
-        touch_time, touch_speed = _touchdown(result, i, near[:, i])
+        if summary is None:
+            landing_time = _landing_time(result, i, landed[:, i])
+            touch_time, touch_speed = _touchdown(result, i, near[:, i])
+        else:
+            landing_time = _tracked_landing_time(result, summary, i, bool(landed[-1, i]))
+            touch_time, touch_speed = _tracked_touchdown(result, summary, i)
         pairs.append(
             PairMetrics(
                 pair=i,
@@ -304,13 +373,19 @@ def compute_metrics(result) -> Metrics:
         )
     lyap = result.lyapunov
     rise = float(np.max(lyap - np.minimum.accumulate(lyap))) if lyap.size else 0.0
+    min_clearance = {
+        k: None if np.all(np.isnan(v)) else float(np.nanmin(v)) for k, v in result.clearance.items()
+    }
+    if summary is not None:
+        rise = summary.lyapunov_max_rise
+        min_clearance = {
+            k: float(g) if np.isfinite(g) else None
+            for k, g in zip(CLEARANCE_KINDS, summary.lowest, strict=True)
+        }
     return Metrics(
         pairs=pairs,
         all_landed=all(p.landed for p in pairs),
-        min_clearance={
-            k: None if np.all(np.isnan(v)) else float(np.nanmin(v))
-            for k, v in result.clearance.items()
-        },
+        min_clearance=min_clearance,
         lyapunov_initial=float(lyap[0]),
         lyapunov_final=float(lyap[-1]),
         lyapunov_max_rise=rise,

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from uavland.atomic import atomic_path
+from uavland.backends.sampled_dense import SampleSummary
 from uavland.metrics import (
     CLEARANCE_KINDS,
     LandingCriteria,
@@ -136,6 +137,8 @@ class Result:
     pairing: list[int] | None = None
     # (T, 2 n, 3) m/s^2 commanded accelerations; None computes them from the samples
     accel: np.ndarray | None = field(default=None, repr=False)
+    # a sampled run's per-sample metric quantities over every control sample, recorded or not
+    sample_summary: SampleSummary | None = field(default=None, repr=False)
     _metrics: Metrics | None = field(default=None, repr=False)
     uav_pos: np.ndarray = field(init=False, repr=False)
     uav_vel: np.ndarray = field(init=False, repr=False)
@@ -314,6 +317,8 @@ class Result:
         }
         arrays.update({f"breakdown.{k}": v for k, v in self.breakdown.items()})
         arrays.update({f"clearance.{k}": v for k, v in self.clearance.items()})
+        if self.sample_summary is not None:
+            arrays.update({f"summary.{k}": v for k, v in self.sample_summary.to_arrays().items()})
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez(fh, meta=np.array(json.dumps(self._meta())), **arrays)
         return path
@@ -352,4 +357,11 @@ class Result:
             interaction_radius=meta.get("interaction_radius"),  # absent in older files
             pairing=meta.get("pairing"),  # absent in older files: the file order
             accel=arrays.get("accel"),  # absent in older files
+            sample_summary=_summary_of(arrays),
         )
+
+
+def _summary_of(arrays: dict[str, np.ndarray]) -> SampleSummary | None:
+    """The ``summary.*`` arrays of a saved sampled run (None: not sampled, or an older file)."""
+    fields = {k.split(".", 1)[1]: v for k, v in arrays.items() if k.startswith("summary.")}
+    return SampleSummary.from_arrays(fields) if fields else None

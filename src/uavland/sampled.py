@@ -21,8 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavland.backends.base import RunOutput
-from uavland.backends.sampled_dense import SampledDense
+from uavland.backends.sampled_dense import SampledDense, SampleSummary
 from uavland.control_settings import ControlSettings
+from uavland.feasibility import ROUNDING
+from uavland.metrics import LandingCriteria
 from uavland.result import Status
 
 __all__ = [
@@ -32,9 +34,15 @@ __all__ = [
     "SampledDense",
     "integrate_sampled",
     "sampled_outcome",
+    "recorded_rows",
+    "SAMPLED_MAX_POINTS",
 ]
 
 CHUNK = 8192  # samples per call of the compiled loop (random numbers are drawn per chunk)
+# A plain sampled simulate() call (no max_points) records at most this many rows (fewer for
+# n > 100, simulate.auto_max_points): the diagnostics of each recorded row cost more than the
+# loop's sample, and the metrics do not depend on which rows are recorded (SampleSummary).
+SAMPLED_MAX_POINTS = 10_000
 
 
 @dataclass
@@ -49,19 +57,38 @@ class SampledRun:
     status: int  # RUNNING (reached t_end), CONTACT or DIVERGED
     t_stop: float
     message: str
+    summary: SampleSummary  # the metrics' per-sample quantities over every sample
 
 
 def _per_body(uav_value: float, platform_value: float, n: int) -> np.ndarray:
     return np.concatenate([np.full(n, float(uav_value)), np.full(n, float(platform_value))])
 
 
-def run_sampled(scenario, model, t_end: float, *, max_points=None, progress=None) -> SampledRun:
+def recorded_rows(samples: int, max_points: int | None) -> tuple[int, int]:
+    """(head, stride) of the samples a run of ``samples`` control samples records: every one
+    when max_points is None or at least samples + 1; else the first max_points // 2 of them,
+    then every stride-th, so that with the final state at most max_points rows are kept (the
+    start of the run, where a log time axis looks, stays resolved sample by sample)."""
+    if max_points is None or max_points >= samples + 1:
+        return samples, 1
+    m = max(int(max_points), 2)
+    head = max(0, min(m // 2, m - 2))
+    stride = max(1, math.ceil((samples - head) / max(m - head - 1, 1)))
+    return head, stride
+
+
+def run_sampled(
+    scenario, model, t_end: float, *, max_points=None, progress=None, landing=None
+) -> SampledRun:
     """Run the sampled loop of the scenario's ``control:`` and ``disturbances:`` to t_end.
 
     model: the compiled :class:`uavland.model.kernels.Kernels` of the law (no interaction
-    radius). Every sample is kept unless ``max_points`` (then every m-th, first and last kept).
+    radius). Every sample is recorded unless ``max_points`` (:func:`recorded_rows`); the
+    metrics' per-sample quantities are tracked on every sample either way (``summary``, for
+    the landing tolerances of ``landing``, a :class:`uavland.metrics.LandingCriteria`).
     """
     from uavland.model.kernels import sampled as sk
+    from uavland.model.kernels import tracking
 
     control, dist = scenario.control, scenario.disturbances
     params = scenario.params
@@ -72,6 +99,7 @@ def run_sampled(scenario, model, t_end: float, *, max_points=None, progress=None
     code, args, pairs, cut = sk.kernel_arguments(model)
     if pairs is None:
         raise ValueError("interaction_radius: not available with a sampled controller")
+    cross = sk.kernel_cross(model)
     delta = np.ascontiguousarray(model.delta)
     v = scenario.vehicles
     amax = _per_body(
@@ -91,15 +119,26 @@ def run_sampled(scenario, model, t_end: float, *, max_points=None, progress=None
     gust = rng.standard_normal(3) * wind.gust_std if gusty else np.zeros(3)
     rp, rv, _, eta, oc, ro = args[:6]
 
-    # rows kept: samples 0, stride, 2 stride, ... and the last state
-    stride = 1 if max_points is None else max(1, math.ceil(total / max(int(max_points) - 1, 1)))
-    rows = total // stride + 1
+    head, stride = recorded_rows(total, max_points)
+    rows = min(total, head) + max(0, math.ceil((total - head) / stride))
     Y = np.empty((rows + 1, 12 * n))
     A = np.empty((rows + 1, 2 * n, 3))
     rate_fix = np.zeros(rows + 1)
     x = np.array(scenario.initial_state(), dtype=float)
-    Y[0] = x
-    buffer = np.zeros((control.delay_samples + 1, 2 * n, 3))
+    slack = 1.0 + ROUNDING  # a command clipped to a limit is not over it (feasibility)
+    track = tracking.new_tracker(
+        n,
+        _per_body(v.uav.max_accel or np.inf, v.platform.max_accel or np.inf, n) * slack,
+        _per_body(v.uav.max_speed or np.inf, v.platform.max_speed or np.inf, n) * slack,
+        (landing or LandingCriteria()).position_tol,
+        (landing or LandingCriteria()).speed_tol,
+        x.reshape(n, 12)[:, 8],
+    )
+    whole, fraction = control.delay_samples, control.delay_fraction
+    buffer = np.zeros((whole + 1, 2 * n, 3))
+    past = whole + 2 if fraction > 0 else 0
+    history_x = np.zeros((past, 12 * n))
+    history_f = np.zeros((past, 2 * n, 3))
     applied = np.zeros((2 * n, 3))
     empty3 = np.empty((0, 2 * n, 6))
     status, k_last, t_stop = sk.RUNNING, total - 1, t_end
@@ -111,20 +150,23 @@ def run_sampled(scenario, model, t_end: float, *, max_points=None, progress=None
         drop_u = rng.random((K, 2 * n)) if control.dropout > 0 else np.empty((0, 2 * n))
         status, k_last, t_stop = sk.run_samples(
             x, k0, k1, h, t_end, n, code, args, pairs, cut, delta,
-            amax, control.delay_samples, buffer, applied, inv_ratio, kd, wind.drag,
-            np.asarray(wind.mean, dtype=float), gust, gust_phi, gust_step, pos_std, vel_std,
-            noise, gust_noise, drop_u, control.dropout, rp, rv, eta, oc, ro, Y, A, rate_fix,
-            stride,
+            amax, whole, fraction, buffer, history_x, history_f, applied, inv_ratio, kd,
+            wind.drag, np.asarray(wind.mean, dtype=float), gust, gust_phi, gust_step, pos_std,
+            vel_std, noise, gust_noise, drop_u, control.dropout, rp, rv, eta, oc, ro, cross,
+            Y, A, rate_fix, head, stride, track,
         )  # fmt: skip
         if progress is not None:
             progress(float(t_stop))
         if status != sk.RUNNING:
             break
-    # rows 0 .. k_last // stride hold samples 0, stride, 2 stride ...; the end (t_stop, x) is
-    # the row after them (it may repeat the last one when stride divides the sample count)
-    last = k_last // stride
-    kept = last + 2
-    t = np.append(np.minimum((np.arange(last + 1) * stride) * h, t_end), t_stop)
+    samples = k_last + 1
+    sk.observe_final(x, samples, t_stop, n, code, args, pairs, cut, delta, cross, track)
+    # the rows of samples 0 .. k_last that were recorded, then the end (t_stop, x)
+    ks = np.arange(min(samples, head))
+    if samples > head:
+        ks = np.append(ks, np.arange(head, samples, stride))
+    kept = ks.size + 1
+    t = np.append(ks * h, t_stop)
     Y[kept - 1] = x
     A[kept - 1] = applied
     rate_fix[kept - 1] = rate_fix[kept - 2]
@@ -135,10 +177,34 @@ def run_sampled(scenario, model, t_end: float, *, max_points=None, progress=None
         y=np.ascontiguousarray(Y),
         accel=np.ascontiguousarray(A),
         rate_fix=rate_fix,
-        samples=k_last + 1,
+        samples=samples,
         status=int(status),
         t_stop=float(t_stop),
         message=message.get(int(status), ""),
+        summary=_summary(track, samples, kd),
+    )
+
+
+def _summary(track, samples: int, kd: np.ndarray) -> SampleSummary:
+    from uavland.model.kernels import tracking as tr
+
+    body, _, scalars, lowest, height, _, criteria, events, segments = track
+    return SampleSummary(
+        samples=samples,
+        peak_accel=body[:, tr.PEAK_ACCEL].copy(),
+        peak_speed=body[:, tr.PEAK_SPEED].copy(),
+        time_over_accel=body[:, tr.OVER_ACCEL].copy(),
+        time_over_speed=body[:, tr.OVER_SPEED].copy(),
+        lowest=lowest.copy(),
+        lyapunov_first=float(scalars[tr.L_FIRST]),
+        lyapunov_max_rise=float(scalars[tr.L_RISE]),
+        lyapunov_rise_time=float(scalars[tr.L_RISE_AT]),
+        max_height_change=height.copy(),
+        events=events.copy(),
+        segments=segments.copy(),
+        kd=kd.copy(),
+        position_tol=float(criteria[0]),
+        speed_tol=float(criteria[1]),
     )
 
 
@@ -150,9 +216,12 @@ class SampledOutput:
     out: RunOutput
     accel: np.ndarray
     rate_fix: np.ndarray
+    summary: SampleSummary
 
 
-def integrate_sampled(scenario, law, model, t_end: float, *, max_points=None, progress=None):
+def integrate_sampled(
+    scenario, law, model, t_end: float, *, max_points=None, progress=None, landing=None
+):
     """:func:`run_sampled` on the run's compiled model (``uavland.model.kernels.Kernels``, or
     None for a law without one: a ValueError), packaged for :func:`uavland.simulate`."""
     from uavland.model.contact import contact_from_kernels
@@ -162,7 +231,9 @@ def integrate_sampled(scenario, law, model, t_end: float, *, max_points=None, pr
         raise ValueError(
             f"law: a sampled run needs a compiled law (exact or paper), not {law.name!r}"
         )
-    run = run_sampled(scenario, model, t_end, max_points=max_points, progress=progress)
+    run = run_sampled(
+        scenario, model, t_end, max_points=max_points, progress=progress, landing=landing
+    )
     contact = None
     message = run.message
     if run.status == sk.CONTACT:
@@ -180,12 +251,14 @@ def integrate_sampled(scenario, law, model, t_end: float, *, max_points=None, pr
         steps=run.samples,
         nfev=run.samples,
     )
-    return SampledOutput(out, run.accel, run.rate_fix)
+    return SampledOutput(out, run.accel, run.rate_fix, run.summary)
 
 
-def sampled_outcome(scenario, status: Status, message: str, t, lyapunov) -> tuple[Status, str]:
-    """(status, message) of a sampled run: an unstable rate or a rising L is named in them
-    (never silent). t (T,) s and lyapunov (T,) along the run; the rest passes through."""
+def sampled_outcome(
+    scenario, status: Status, message: str, summary: SampleSummary
+) -> tuple[Status, str]:
+    """(status, message) of a sampled run: an unstable rate or a rising L (over every control
+    sample, ``summary``) is named in them (never silent); the rest passes through."""
     from uavland.feasibility import unstable_gains
 
     rate = scenario.control.rate
@@ -196,15 +269,13 @@ def sampled_outcome(scenario, status: Status, message: str, t, lyapunov) -> tupl
             f"{name} = {delta:g} at {rate:g} Hz: delta*h = {dh:.3g} > 2, the sampled loop is "
             f"unstable (needs a rate above {delta / 2:g} Hz); {message}"
         )
-    lyap = np.asarray(lyapunov)
-    if lyap.size < 2 or not np.all(np.isfinite(lyap)):
+    first, rise = summary.lyapunov_first, summary.lyapunov_max_rise
+    if summary.samples < 1 or not np.isfinite(first):
         return status, message
-    rise = lyap - np.minimum.accumulate(lyap)
-    k = int(np.argmax(rise))
-    if rise[k] > 1e-9 * abs(lyap[0]):
+    if rise > 1e-9 * abs(first):
         message += (
-            f"; L is not monotone in this sampled run: it rose by {rise[k]:.3g} "
-            f"(largest rise, reached at t = {t[k]:.4g} s), so the continuous-time "
-            "guarantee dL/dt <= 0 does not hold here"
+            f"; L is not monotone in this sampled run: it rose by {rise:.3g} "
+            f"(largest rise, reached at t = {summary.lyapunov_rise_time:.4g} s), so the "
+            "continuous-time guarantee dL/dt <= 0 does not hold here"
         )
     return status, message

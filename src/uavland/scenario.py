@@ -95,13 +95,6 @@ def check_control(scenario) -> None:
         if scenario.disturbances.active:
             raise ScenarioError("disturbances", "need a sampled controller (control.rate)")
         return
-    steps = c.delay * c.rate
-    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-        raise ScenarioError(
-            "control.delay",
-            f"{c.delay:g} s is not a whole number of samples at {c.rate:g} Hz "
-            f"(h = {1 / c.rate:g} s)",
-        )
     v = scenario.vehicles
     if c.saturate and v.uav.max_accel is None and v.platform.max_accel is None:
         raise ScenarioError(

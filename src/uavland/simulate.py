@@ -88,7 +88,14 @@ def simulate(
         call that gives neither ``t_eval`` nor ``max_points`` keeps at most
         max(200, 2e7 // n^2) samples (:func:`auto_max_points`: 1960 at n = 101, 500 at
         n = 200, 200 from n = 317); pass ``max_points`` (or ``t_eval``) to choose otherwise.
-        Up to n = 100 (Table I) every accepted step is stored.
+        Up to n = 100 (Table I) every accepted step is stored. A sampled run (``rate``)
+        records rows of control samples instead: a plain call keeps at most
+        ``sampled.SAMPLED_MAX_POINTS`` = 10,000 of them (and no more than the rule above for
+        n > 100); with max_points M the first M // 2 samples, then every m-th, and the final
+        state (``sampled.recorded_rows``). The controller still runs every sample, and the
+        metrics (landing and touchdown times, peaks, time over limits, smallest gaps, the
+        largest rise of L) are tracked on every sample in the compiled loop, so they do not
+        depend on what is recorded (``Result.sample_summary``).
     interaction_radius: metres; pairs of bodies farther apart than this feel no mutual
         repulsion (cut smoothed so L stays C^5; a departure from the paper, see
         docs/performance.md). None (default) is the paper: all pairs interact.
@@ -120,6 +127,10 @@ def simulate(
     get_backend(solver)  # an unknown name fails before anything is built
     if t_eval is None and max_points is None:
         max_points = auto_max_points(scenario.n)
+        if scenario.control.rate is not None:  # a sampled run records at most this many rows
+            from uavland.sampled import SAMPLED_MAX_POINTS
+
+            max_points = min(max_points or SAMPLED_MAX_POINTS, SAMPLED_MAX_POINTS)
     save = SaveAt(t_eval=t_eval, max_points=max_points)
     from uavland.model.kernels import compiled_model  # numba loads with the first run
 
@@ -138,7 +149,13 @@ def simulate(
         from uavland.sampled import integrate_sampled
 
         sampled = integrate_sampled(
-            scenario, control, model, t_end, max_points=max_points, progress=progress
+            scenario,
+            control,
+            model,
+            t_end,
+            max_points=max_points,
+            progress=progress,
+            landing=landing,
         )
         out = sampled.out
     else:
@@ -189,6 +206,7 @@ def simulate(
         interaction_radius=interaction_radius,
         model=model,
         pairing=pairing,
+        sample_summary=None if sampled is None else sampled.summary,
         accel=commanded_acceleration(out.y, params, control, interaction_radius, model=model)
         if sampled is None
         else sampled.accel,
@@ -197,7 +215,7 @@ def simulate(
     if sampled is not None:
         from uavland.sampled import sampled_outcome
 
-        status, message = sampled_outcome(scenario, status, message, draft.t, draft.lyapunov)
+        status, message = sampled_outcome(scenario, status, message, sampled.summary)
     status, message = _envelope_outcome(draft, status, message)
     result = draft.with_outcome(status, message)
     if throw:

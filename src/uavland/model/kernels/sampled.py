@@ -25,10 +25,26 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavland.model.kernels import tracking as tr
 from uavland.model.kernels._jit import _inline, _jit
-from uavland.model.kernels.forces import _rhs_into
+from uavland.model.kernels.bundles import PLATFORM, UAV
+from uavland.model.kernels.forces import (
+    _force_parts,
+    _relative_kinetic,
+    _rhs_row,
+    _rhs_row_relative,
+)
 
-__all__ = ["run_samples", "kernel_arguments", "propagate", "CONTACT", "DIVERGED", "RUNNING"]
+__all__ = [
+    "run_samples",
+    "observe_final",
+    "kernel_arguments",
+    "kernel_cross",
+    "propagate",
+    "CONTACT",
+    "DIVERGED",
+    "RUNNING",
+]
 
 
 RUNNING, CONTACT, DIVERGED = 0, 1, 2
@@ -44,6 +60,12 @@ def kernel_arguments(model):
     :mod:`~uavland.model.kernels.bundles`), in :class:`ModelArrays` order.
     """
     return model.code, tuple(model._args), model._all, model.cut
+
+
+def kernel_cross(model):
+    """The (UAV i, platform j != i) pairs (K, 2) whose gaps a compiled model checks (all of
+    them: the sampled loop has no interaction radius)."""
+    return model._all_cross
 
 
 @_inline
@@ -255,34 +277,67 @@ def _earliest_contact(x, n, forcing, kd, tau, rp, rv, eta, oc, ro, reach_of):
 
 @_jit
 def _law(x, n, code, args, pairs, cut, delta, xdot, out):
-    """The commanded acceleration -(delta v + f) (2 n, 3) at state x: the velocity slots of the
-    continuous closed loop's right-hand side (the same compiled function CVODE integrates)."""
-    _rhs_into(
-        x, xdot, n, code, delta, args[0], args[1], args[2], args[3], args[4], args[5], args[6],
-        args[7], args[8], args[9], args[10], args[11], pairs, cut,
+    """The commanded acceleration -(delta v + f) (2 n, 3) at state x, written to out: the
+    velocity slots of the continuous closed loop's right-hand side (the arithmetic of
+    ``forces._rhs_into``, which CVODE integrates). Returns L(x) (L_rel for the relative law),
+    from the parts that come with f (f is bitwise the same with or without them)."""
+    relative = code == 2
+    f, parts = _force_parts(
+        x, n, 0 if relative else code, args[0], args[1], args[2], args[3], args[4], args[5],
+        args[6], args[7], args[8], args[9], args[10], args[11], pairs, cut, True,
     )  # fmt: skip
+    for i in range(n):
+        if relative:
+            _rhs_row_relative(x, xdot, i, n, delta, f)
+        else:
+            _rhs_row(x, xdot, i, n, delta, f)
     for b in range(2 * n):
         base = _body_base(b, n) + 3
         for a in range(3):
             out[b, a] = xdot[base + a]
+    if relative:
+        _relative_kinetic(x, n, parts)
+    return parts.sum()
+
+
+@_inline
+def _row(k, head, stride):
+    """The recorded row of sample k, or -1: every sample below ``head``, then every
+    ``stride``-th."""
+    if k < head:
+        return k
+    if (k - head) % stride == 0:
+        return head + (k - head) // stride
+    return -1
 
 
 @_jit
 def run_samples(
     x, k0, k1, h, t_end, n, code, args, pairs, cut, delta,
-    amax, delay_samples, buffer, applied, inv_ratio, kd, drag, wind_mean, gust, gust_phi,
-    gust_step, pos_std, vel_std, noise, gust_noise, drop_u, dropout, rp, rv, eta, oc, ro,
-    Y, A, rate_fix, stride,
+    amax, delay_samples, delay_fraction, buffer, history_x, history_f, applied, inv_ratio, kd,
+    drag, wind_mean, gust, gust_phi, gust_step, pos_std, vel_std, noise, gust_noise, drop_u,
+    dropout, rp, rv, eta, oc, ro, cross, Y, A, rate_fix, head, stride, track,
 ):  # fmt: skip
-    """Advance the loop over the intervals k0 <= k < k1 (in place: x, buffer, applied, gust).
+    """Advance the loop over the intervals k0 <= k < k1 (in place: x, buffer, history_x,
+    history_f, applied, gust, track).
 
-    x (12 n,) true state at t_{k0}; buffer (delay_samples + 1, 2 n, 3) commands in flight;
-    applied (2 n, 3) the held command; gust (3,) the gust velocity; noise (K, 2 n, 6),
-    gust_noise (K, 3), drop_u (K, 2 n) this chunk's random numbers (K = k1 - k0; empty when the
-    matching disturbance is off). Every ``stride``-th sample it writes Y[(k + 1) / stride] (the
-    state at t_{k+1}), A[k / stride] (the command applied from t_k) and rate_fix[k / stride]
-    (dL/dt at t_k+ minus the continuous closed loop's there). Returns (status, last k, t
-    reached); on a contact x is the state just before it.
+    x (12 n,) true state at t_{k0}; applied (2 n, 3) the held command; gust (3,) the gust
+    velocity; noise (K, 2 n, 6), gust_noise (K, 3), drop_u (K, 2 n) this chunk's random numbers
+    (K = k1 - k0; empty when the matching disturbance is off).
+
+    The delay is delay_samples + delay_fraction samples. A whole number (delay_fraction = 0):
+    the command computed at t_k arrives at t_{k + delay_samples}, through buffer
+    (delay_samples + 1, 2 n, 3) (commands in flight). With a fraction f in (0, 1), the command
+    applied from t_k is computed from the state at t_k - delay, which lies in the interval
+    starting at t_j, j = k - delay_samples - 1: the exact solution from history_x[j % slots]
+    (12 n,) under history_f[j % slots] (2 n, 3) for (1 - f) h (``slots`` = delay_samples + 2
+    rows of past interval starts and forcings); zero command until t_k - delay >= 0.
+
+    Sample k is recorded in row ``_row(k, head, stride)`` (if any): Y the state at t_k,
+    A the command applied from t_k, rate_fix dL/dt at t_k+ minus the continuous closed loop's
+    there. Every sample, command and interval goes into ``track``
+    (:mod:`~uavland.model.kernels.tracking`) whether recorded or not. Returns (status,
+    last k, t reached); on a contact x is the state just before it.
     """
     m = 2 * n
     command = np.empty((m, 3))
@@ -293,62 +348,87 @@ def run_samples(
     xdot = np.empty_like(x)
     reach_of = np.empty(m)
     noisy = noise.shape[0] > 0
+    fractional = delay_fraction > 0.0
     slots = delay_samples + 1
+    past = history_x.shape[0]
+    pairs_u = pairs[UAV]
+    pairs_v = pairs[PLATFORM]
+    L = 0.0
     for k in range(k0, k1):
         j = k - k0
         t_k = k * h
         tau = min((k + 1) * h, t_end) - t_k
         # measure (sensor noise) and evaluate the law
-        xm[:] = x
-        if noisy:
+        measured = True
+        if fractional:
+            src = k - delay_samples - 1  # t_k - delay lies in [t_src, t_src + h)
+            measured = src >= 0
+            if measured:
+                row = src % past
+                propagate(history_x[row], n, history_f[row], kd, (1.0 - delay_fraction) * h, xm)
+        else:
+            xm[:] = x
+        if noisy and measured:
             for b in range(m):
                 base = _body_base(b, n)
                 for a in range(3):
                     xm[base + a] += pos_std[b] * noise[j, b, a]
                     xm[base + 3 + a] += vel_std[b] * noise[j, b, 3 + a]
-        _law(xm, n, code, args, pairs, cut, delta, xdot, command)
-        if noisy:
-            _law(x, n, code, args, pairs, cut, delta, xdot, true_law)
+        if measured:
+            L = _law(xm, n, code, args, pairs, cut, delta, xdot, command)
+        if noisy or fractional:
+            L = _law(x, n, code, args, pairs, cut, delta, xdot, true_law)
         else:
             true_law[:] = command
-        for b in range(m):  # saturation: clip the magnitude, keep the direction
-            norm = np.sqrt(command[b, 0] ** 2 + command[b, 1] ** 2 + command[b, 2] ** 2)
-            if norm > amax[b]:
-                for a in range(3):
-                    command[b, a] *= amax[b] / norm
+        if measured:
+            for b in range(m):  # saturation: clip the magnitude, keep the direction
+                norm = np.sqrt(command[b, 0] ** 2 + command[b, 1] ** 2 + command[b, 2] ** 2)
+                if norm > amax[b]:
+                    for a in range(3):
+                        command[b, a] *= amax[b] / norm
         # the link: delay (a ring of slots) and dropout (a lost sample keeps the last command)
-        buffer[k % slots] = command
-        if k >= delay_samples:
-            arrived = buffer[(k - delay_samples) % slots]
+        arrives = measured
+        if not fractional:
+            buffer[k % slots] = command
+            arrives = k >= delay_samples
+            if arrives:
+                command[:] = buffer[(k - delay_samples) % slots]
+        if arrives:
             for b in range(m):
                 if dropout > 0.0 and drop_u[j, b] < dropout:
                     continue
                 for a in range(3):
-                    applied[b, a] = arrived[b, a]
+                    applied[b, a] = command[b, a]
         # the plant over [t_k, t_k + tau]
         for b in range(m):
             for a in range(3):
                 forcing[b, a] = applied[b, a] * inv_ratio[b]
                 if b < n:
                     forcing[b, a] += drag * (wind_mean[a] + gust[a])
+        if fractional:
+            history_x[k % past] = x
+            history_f[k % past] = forcing
         fix = 0.0
         for b in range(m):
             base = _body_base(b, n) + 3
             for a in range(3):
                 v = x[base + a]
                 fix += v * (forcing[b, a] - kd[b] * v - true_law[b, a])
-        if k % stride == 0:
-            rate_fix[k // stride] = fix
-            A[k // stride] = applied
+        r = _row(k, head, stride)
+        if r >= 0:
+            Y[r] = x
+            rate_fix[r] = fix
+            A[r] = applied
         t_hit = _earliest_contact(x, n, forcing, kd, tau, rp, rv, eta, oc, ro, reach_of)
-        if t_hit >= 0.0:
-            propagate(x, n, forcing, kd, t_hit, nxt)
-            x[:] = nxt
-            return CONTACT, k, t_k + t_hit
-        propagate(x, n, forcing, kd, tau, nxt)
+        span = tau if t_hit < 0.0 else t_hit
+        tr.observe(x, k, t_k, L, n, rp, rv, eta, oc, ro, pairs_u, pairs_v, cross, track)
+        tr.landing_segments(track, k, x, forcing, n, t_k, span)
+        tr.hold(applied, span, track)
+        propagate(x, n, forcing, kd, span, nxt)
+        tr.interval_end(x, nxt, forcing, n, t_k, span, k + 1, rp, rv, track)
         x[:] = nxt
-        if (k + 1) % stride == 0:
-            Y[(k + 1) // stride] = x
+        if t_hit >= 0.0:
+            return CONTACT, k, t_k + t_hit
         for i in range(x.shape[0]):
             if not np.isfinite(x[i]):
                 return DIVERGED, k, t_k + tau
@@ -356,6 +436,16 @@ def run_samples(
             for a in range(3):
                 gust[a] = gust[a] * gust_phi + gust_step * gust_noise[j, a]
     return RUNNING, k1 - 1, min(k1 * h, t_end)
+
+
+@_jit
+def observe_final(x, index, t, n, code, args, pairs, cut, delta, cross, track):
+    """The final state x at time t (after the last interval) into ``track``."""
+    xdot = np.empty_like(x)
+    acc = np.empty((2 * n, 3))
+    L = _law(x, n, code, args, pairs, cut, delta, xdot, acc)
+    rp, rv, eta, oc, ro = args[0], args[1], args[3], args[4], args[5]
+    tr.observe(x, index, t, L, n, rp, rv, eta, oc, ro, pairs[UAV], pairs[PLATFORM], cross, track)
 
 
 @_jit
