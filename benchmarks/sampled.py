@@ -6,9 +6,13 @@
 Cases: n = 2 (Table I with delta_platform = 10 1/s, a damping a 50 Hz loop can realise; the
 paper's 1e6 needs > 500 kHz) to t = 2200 s, and n = 100 (``scenarios.random(100)``, same
 damping) to t = 20 s; at 50, 100 and 1000 Hz. "loop" is the compiled sampled loop alone
-(``uavland.sampled.run_sampled``); "simulate" is the whole ``simulate()`` call (loop, L and
-clearances at every kept sample, metrics). Runs with more than 250,000 samples keep 20,000 of
-them (``max_points``). Every timing is warm (one untimed run first), best of ``--repeat``.
+(``uavland.sampled.run_sampled``, recording every sample); "simulate" is the whole plain
+``simulate()`` call: the loop (which tracks the metrics on every sample), the diagnostics of
+the rows it records (at most ``sampled.SAMPLED_MAX_POINTS`` = 10,000, "rows") and the
+metrics. "every row" is the same call recording every sample (``max_points`` above the sample
+count; up to 250,000 samples), what a plain call did before the default thinning. Every
+timing is warm (one untimed run first), best of ``--repeat`` (the "every row" column: best
+of 1).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ sys.path.insert(0, str(HERE))
 from timing import best_mean_ms  # noqa: E402
 
 RATES = (50.0, 100.0, 1000.0)
-KEEP_ALL_UP_TO = 250_000
+EVERY_ROW_UP_TO = 250_000
 
 
 def _soft(scenario: uavland.Scenario) -> uavland.Scenario:
@@ -56,20 +60,25 @@ def case(name: str, scenario: uavland.Scenario, t_end: float, repeat: int) -> li
             "mode": "continuous (CVODE)",
             "rate_hz": None,
             "samples": r.stats.steps,
+            "rows": r.t.size,
             "simulate_s": cont,
+            "every_row_s": None,
             "loop_s": None,
             "per_sample_us": None,
             "status": r.status.value,
+            "landing_times": [p.landing_time for p in r.metrics.pairs],
         }
     )
     model = compiled_model(scenario.params, get_law("exact"))
     for rate in RATES:
         s = scenario.with_updates(control={"rate": rate})
         samples = int(round(t_end * rate))
-        keep = None if samples <= KEEP_ALL_UP_TO else 20_000
-        loop = _best(lambda s=s, keep=keep: run_sampled(s, model, t_end, max_points=keep), repeat)
-        sim = _best(lambda s=s, keep=keep: uavland.simulate(s, t_end=t_end, max_points=keep), 1)
-        r = uavland.simulate(s, t_end=t_end, max_points=keep)
+        loop = _best(lambda s=s: run_sampled(s, model, t_end), repeat)
+        sim = _best(lambda s=s: uavland.simulate(s, t_end=t_end), repeat)
+        every = None
+        if samples <= EVERY_ROW_UP_TO:
+            every = _best(lambda s=s: uavland.simulate(s, t_end=t_end, max_points=10**9), 1)
+        r = uavland.simulate(s, t_end=t_end)
         rows.append(
             {
                 "case": name,
@@ -78,10 +87,13 @@ def case(name: str, scenario: uavland.Scenario, t_end: float, repeat: int) -> li
                 "mode": "sampled ZOH",
                 "rate_hz": rate,
                 "samples": samples,
+                "rows": r.t.size,
                 "simulate_s": sim,
+                "every_row_s": every,
                 "loop_s": loop,
                 "per_sample_us": 1e6 * loop / samples,
                 "status": r.status.value,
+                "landing_times": [p.landing_time for p in r.metrics.pairs],
             }
         )
     return rows
@@ -94,26 +106,30 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=HERE / "sampled.json")
     args = parser.parse_args()
     repeat = 1 if args.quick else args.repeat
+    load_start = os.getloadavg()
     rows = []
     if not args.quick:
         rows += case("table1-soft", _soft(uavland.scenarios.paper()), 2200.0, repeat)
     big = _soft(uavland.scenarios.random(pairs=100, obstacles=5, seed=0))
     rows += case("random-100", big, 5.0 if args.quick else 20.0, repeat)
     head = f"{'case':<12} {'n':>4} {'t_end':>6} {'mode':<19} {'rate':>6} {'samples':>9} "
-    head += f"{'loop s':>8} {'us/sample':>9} {'simulate s':>10}  status"
-    print(head)
+    head += f"{'rows':>6} {'loop s':>8} {'us/sample':>9} {'simulate s':>10} {'every row s':>11}"
+    print(head + "  status")
     for row in rows:
         rate = "-" if row["rate_hz"] is None else f"{row['rate_hz']:g}"
         loop = "-" if row["loop_s"] is None else f"{row['loop_s']:.3f}"
         per = "-" if row["per_sample_us"] is None else f"{row['per_sample_us']:.2f}"
+        every = "-" if row["every_row_s"] is None else f"{row['every_row_s']:.3f}"
         print(
             f"{row['case']:<12} {row['n']:>4} {row['t_end']:>6g} {row['mode']:<19} {rate:>6} "
-            f"{row['samples']:>9} {loop:>8} {per:>9} {row['simulate_s']:>10.3f}  {row['status']}"
+            f"{row['samples']:>9} {row['rows']:>6} {loop:>8} {per:>9} "
+            f"{row['simulate_s']:>10.3f} {every:>11}  {row['status']}"
         )
     meta = {
         "machine": platform.platform(),
         "processor": platform.processor(),
         "cpus": os.cpu_count(),
+        "load_average_start": load_start,
         "load_average": os.getloadavg(),
         "numba_threads": os.environ.get("NUMBA_NUM_THREADS"),
     }

@@ -9,7 +9,7 @@ from decimal import Decimal, getcontext
 import numpy as np
 import pytest
 import yaml
-from conftest import one_pair, perturbed_state
+from conftest import grid_scenario, one_pair, perturbed_state
 from scipy.optimize import brentq
 
 import uavland
@@ -343,3 +343,39 @@ def test_fractional_delay_uses_the_state_measured_delay_earlier(soft):
     assert hair.scenario.control.delay_fraction > 0 == one.scenario.control.delay_fraction
     drift = np.max(np.abs(hair.y[-1] - one.y[-1]))
     assert 0 < drift < 1e-5 * np.max(np.abs(one.y[-1] - one.y[0]))  # measured 1.9e-6
+
+
+# -- an interaction radius ----------------------------------------------------------------------
+def test_sampled_run_with_an_interaction_radius_is_the_cut_law(monkeypatch):
+    """The loop rebuilds the cut's pair lists as bodies move: every recorded command is the
+    cut law at that state, evaluated afresh (its own Verlet lists)."""
+    from uavland.model.kernels import Kernels
+    from uavland.model.kernels import sampled as sk
+
+    data = grid_scenario(9, with_obstacles=True).model_dump()
+    data["gains"]["delta_platform"] = [10.0, 10.0, 10.0]
+    s = uavland.Scenario.model_validate(data)
+    builds = []
+    original = sk.pair_lists
+
+    def counted(model, x):
+        builds.append(float(x[0]))
+        return original(model, x)
+
+    monkeypatch.setattr(sk, "pair_lists", counted)
+    R = 60.0
+    r = uavland.simulate(s, t_end=10.0, rate=100, interaction_radius=R, max_points=10**6)
+    assert r.interaction_radius == R and r.t.size == 1001
+    assert len(builds) >= 3  # the first lists, at least one rebuild, the final state's
+    cut = Kernels(s.params, "exact", R)
+    every = Kernels(s.params, "exact")
+    n = s.n
+    differs = 0.0
+    for k in range(0, 1000, 37):
+        xdot = unpack(cut.rhs(r.y[k]))
+        expected = np.concatenate([xdot.uav_vel, xdot.platform_vel])
+        scale = np.max(np.abs(expected))
+        np.testing.assert_allclose(r.accel[k], expected, rtol=0, atol=1e-12 * scale)
+        plain = unpack(every.rhs(r.y[k]))
+        differs = max(differs, np.max(np.abs(plain.uav_vel - expected[:n])) / scale)
+    assert differs > 1e-6  # the radius cuts pairs here: not the all-pairs law

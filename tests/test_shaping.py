@@ -12,6 +12,7 @@ from conftest import grid_scenario, perturbed_state
 import uavland
 from uavland.io import InputError, parse_scenario
 from uavland.model import potentials as pt
+from uavland.model.control import get_law
 from uavland.model.kernels import Kernels
 from uavland.model.state import unpack
 from uavland.shaping import shape
@@ -75,15 +76,17 @@ def test_numpy_gradient_and_hessian_against_finite_differences(shaped):
     assert np.max(np.abs(hess - plain)) > 1e-3 * np.max(np.abs(hess))
 
 
-def test_kernels_equal_the_numpy_model_and_their_own_finite_differences(shaped):
+@pytest.mark.parametrize("law", ["exact", "relative"])
+def test_kernels_equal_the_numpy_model_and_their_own_finite_differences(shaped, law):
     params = shaped.params
     x = perturbed_state(shaped)
-    k = Kernels(params, "exact")
-    grad = pt.gradient(x, params)
-    scale = np.max(np.abs(grad))
-    np.testing.assert_allclose(k.force(x), grad, rtol=0, atol=1e-13 * scale)
-    assert k.lyapunov(x) == pytest.approx(pt.lyapunov(x, params), rel=1e-13)
-    hess = pt.hessian(x, params)
+    k = Kernels(params, law)
+    reference = get_law(law)  # the numpy model (pt.gradient / pt.hessian, shaped)
+    force = reference.force(x, params)
+    scale = np.max(np.abs(force))
+    np.testing.assert_allclose(k.force(x), force, rtol=0, atol=1e-13 * scale)
+    assert k.lyapunov(x) == pytest.approx(reference.lyapunov(x, params), rel=1e-13)
+    hess = reference.force_jacobian(x, params)
     np.testing.assert_allclose(k.force_jacobian(x), hess, rtol=0, atol=1e-12 * np.max(np.abs(hess)))
     J = k.jacobian(x)
     fd = np.empty_like(J)
@@ -98,6 +101,20 @@ def test_kernels_equal_the_numpy_model_and_their_own_finite_differences(shaped):
     for i in range(params.n):  # the same blocks, summed in another order
         block = J[12 * i : 12 * i + 12, 12 * i : 12 * i + 12]
         np.testing.assert_allclose(blocks[i], block, rtol=0, atol=1e-13 * np.max(np.abs(J)))
+    # the shaping share is in there: without it the Jacobian is off by more than rounding
+    plain = Kernels(_shaped(shaped, {}).params, law).jacobian(x)
+    assert np.max(np.abs(plain - fd)) > 1e-4 * np.max(np.abs(J))
+
+
+def test_shaped_relative_law_keeps_its_lyapunov_identity(paper):
+    s = _shaped(paper, {"uav_radius": 1.0, "platform_radius": 1.0})
+    r = uavland.simulate(s, t_end=200.0, law="relative")
+    assert r.law == "relative" and r.status.ok
+    # dL_rel/dt = -sum(delta_v w^2) - sum(delta_p (u - w)^2), to rounding
+    scale = np.max(np.abs(r.dissipation))
+    np.testing.assert_allclose(r.lyapunov_rate, r.dissipation, rtol=0, atol=1e-12 * scale)
+    assert r.metrics.lyapunov_max_rise <= 1e-12 * r.metrics.lyapunov_initial
+    assert max(p.uav_peak_accel for p in r.metrics.pairs) < 100.0  # 338 unshaped
 
 
 def test_shaped_table1_keeps_the_lyapunov_identity_and_bounds_the_commands(paper):

@@ -82,8 +82,10 @@ def run_sampled(
 ) -> SampledRun:
     """Run the sampled loop of the scenario's ``control:`` and ``disturbances:`` to t_end.
 
-    model: the compiled :class:`uavland.model.kernels.Kernels` of the law (no interaction
-    radius). Every sample is recorded unless ``max_points`` (:func:`recorded_rows`); the
+    model: the compiled :class:`uavland.model.kernels.Kernels` of the law; with an
+    interaction radius its Verlet pair lists (the pairs within R + skin) are rebuilt whenever
+    the loop finds a body skin / 2 from where they were built, so the cut law is exact. Every
+    sample is recorded unless ``max_points`` (:func:`recorded_rows`); the
     metrics' per-sample quantities are tracked on every sample either way (``summary``, for
     the landing tolerances of ``landing``, a :class:`uavland.metrics.LandingCriteria`).
     """
@@ -96,10 +98,9 @@ def run_sampled(
     rate = float(control.rate)
     h = 1.0 / rate
     total = max(1, int(math.ceil(t_end * rate - 1e-9)))  # intervals; the last may be shorter
-    code, args, pairs, cut = sk.kernel_arguments(model)
-    if pairs is None:
-        raise ValueError("interaction_radius: not available with a sampled controller")
-    cross = sk.kernel_cross(model)
+    code, args, _, cut = sk.kernel_arguments(model)
+    x = np.array(scenario.initial_state(), dtype=float)
+    pairs, cross, reference, move_limit = sk.pair_lists(model, x)
     delta = np.ascontiguousarray(model.delta)
     v = scenario.vehicles
     amax = _per_body(
@@ -124,7 +125,6 @@ def run_sampled(
     Y = np.empty((rows + 1, 12 * n))
     A = np.empty((rows + 1, 2 * n, 3))
     rate_fix = np.zeros(rows + 1)
-    x = np.array(scenario.initial_state(), dtype=float)
     slack = 1.0 + ROUNDING  # a command clipped to a limit is not over it (feasibility)
     track = tracking.new_tracker(
         n,
@@ -148,18 +148,32 @@ def run_sampled(
         noise = rng.standard_normal((K, 2 * n, 6)) if noise_cfg.active else empty3
         gust_noise = rng.standard_normal((K, 3)) if gusty else np.empty((0, 3))
         drop_u = rng.random((K, 2 * n)) if control.dropout > 0 else np.empty((0, 2 * n))
-        status, k_last, t_stop = sk.run_samples(
-            x, k0, k1, h, t_end, n, code, args, pairs, cut, delta,
-            amax, whole, fraction, buffer, history_x, history_f, applied, inv_ratio, kd,
-            wind.drag, np.asarray(wind.mean, dtype=float), gust, gust_phi, gust_step, pos_std,
-            vel_std, noise, gust_noise, drop_u, control.dropout, rp, rv, eta, oc, ro, cross,
-            Y, A, rate_fix, head, stride, track,
-        )  # fmt: skip
+        k, stale = k0, -1
+        while True:
+            status, k_last, t_stop = sk.run_samples(
+                x, k, k1, k0, h, t_end, n, code, args, pairs, cut, delta, reference,
+                move_limit, amax, whole, fraction, buffer, history_x, history_f, applied,
+                inv_ratio, kd, wind.drag, np.asarray(wind.mean, dtype=float), gust, gust_phi,
+                gust_step, pos_std, vel_std, noise, gust_noise, drop_u, control.dropout, rp, rv,
+                eta, oc, ro, cross, Y, A, rate_fix, head, stride, track,
+            )  # fmt: skip
+            if status != sk.REBUILD:
+                break
+            if k_last == stale:  # still stale right after a rebuild: the measured state
+                raise ValueError(
+                    "interaction_radius: the measured state (sensor noise, delay) is more than "
+                    f"half the pair lists' skin ({math.sqrt(move_limit):g} m) from the true state "
+                    f"at t = {t_stop:.6g}; use a larger interaction_radius"
+                )
+            stale = k = k_last  # sample k_last is not done yet: new lists, then on from it
+            pairs, cross, reference, move_limit = sk.pair_lists(model, x)
         if progress is not None:
             progress(float(t_stop))
         if status != sk.RUNNING:
             break
     samples = k_last + 1
+    if move_limit < np.inf:
+        pairs, cross, _, _ = sk.pair_lists(model, x)
     sk.observe_final(x, samples, t_stop, n, code, args, pairs, cut, delta, cross, track)
     # the rows of samples 0 .. k_last that were recorded, then the end (t_stop, x)
     ks = np.arange(min(samples, head))

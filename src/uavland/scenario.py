@@ -259,8 +259,6 @@ class Scenario(_Frozen):
         check_control(self)
         if self.attraction.active and self.simulation.law == "paper":
             raise ScenarioError("attraction", "the printed law (law: paper) has no shaping")
-        if self.attraction.active and self.simulation.law == "relative":
-            raise ScenarioError("attraction", "not combined with law: relative yet (exact only)")
         return self
 
     def _check_initial_state(self) -> None:

@@ -109,6 +109,8 @@ def simulate(
         (digital) controller at ``rate`` Hz with a zero-order hold, exact propagation and exact
         contact detection between samples (see :mod:`uavland.sampled`); None keeps the
         scenario's (default: continuous, the paper). seed: overrides ``disturbances.seed``.
+        A sampled run takes ``interaction_radius`` (the cut law, its pair lists rebuilt inside
+        the loop as bodies move) but no ``t_eval`` and no ``solver``.
 
     A collision, a wall strike or a solver failure is not an exception: the Result says so in
     ``status`` and ``message`` and holds the trajectory up to that moment.
@@ -140,8 +142,12 @@ def simulate(
     scenario = scenario.assigned()
     params = scenario.params
     is_sampled = scenario.control.rate is not None
-    if is_sampled and (interaction_radius is not None or t_eval is not None or solver != "cvode"):
-        raise ValueError("rate: a sampled run takes no interaction_radius, t_eval or solver")
+    if is_sampled and t_eval is not None:
+        raise ValueError("t_eval: a sampled run records control samples (use max_points)")
+    if is_sampled and solver != "cvode":
+        raise ValueError(
+            f"solver: a sampled run integrates exactly between samples, not {solver!r}"
+        )
     # One compiled model per run, shared by the integration, the diagnostics and the Result.
     model = compiled_model(params, control, interaction_radius)
     sampled = None

@@ -26,7 +26,7 @@ from uavland.model.kernels.precond import (
     block_schur_factor,
     block_schur_factor_par,
 )
-from uavland.model.kernels.shaping import shaping_blocks
+from uavland.model.kernels.shaping import relative_mix, shaping_blocks
 from uavland.model.kernels.threaded import PAIR_CHUNKS, PARALLEL_MIN_N, _merge_pairs, _rhs_into_par
 from uavland.model.params import Params
 from uavland.model.potentials import BREAKDOWN_KEYS
@@ -75,11 +75,8 @@ class Kernels:
         self.delta = np.array(p.delta)  # writable: numba types read-only arrays apart
         # attraction shaping rides on the target rows: (n, 7) = tau_i, w, R, w, R
         self.shaped = p.attraction is not None
-        if self.shaped and self.law != "exact":
-            raise ValueError(
-                f"attraction: shaping is in the compiled kernels for the exact law only,"
-                f" not {self.law!r}"
-            )
+        if self.shaped and self.law == "paper":
+            raise ValueError("attraction: the printed law (paper) has no attraction shaping")
         target = np.hstack([p.target, p.attraction]) if self.shaped else p.target
         self._args = ModelArrays(  # the kernels take these unpacked, in this order
             uav_radius=c(p.uav_radius, dtype=float),
@@ -272,7 +269,12 @@ class Kernels:
     def force_jacobian(self, x: np.ndarray) -> np.ndarray:
         """d f / d positions, shape (2 n, 2 n, 3, 3) (dense; small n only)."""
         x = np.ascontiguousarray(x, dtype=float)
-        df = _force_jac(x, self.n, self.code, *self._args, self.pairs(x), self.cut, True)[1]
+        relative = self.law == "relative"  # (2 dg_p + dg_v, dg_p + dg_v) from the exact one
+        code = 0 if relative else self.code
+        df = _force_jac(x, self.n, code, *self._args, self.pairs(x), self.cut, True)[1]
+        if relative:
+            dp, dv = df[: self.n].copy(), df[self.n :].copy()
+            df[: self.n], df[self.n :] = 2.0 * dp + dv, dp + dv
         if self.shaped:
             n, i = self.n, np.arange(self.n)
             B = self._shaping_blocks(x)
@@ -282,8 +284,10 @@ class Kernels:
         return df
 
     def _shaping_blocks(self, x: np.ndarray) -> np.ndarray:
-        """The attraction shaping's share of df/dq per pair (n, 2, 2, 3, 3)."""
-        return shaping_blocks(x, self.n, *self._args[:10], self.pairs(x), self.cut)
+        """The attraction shaping's share of df/dq per pair (n, 2, 2, 3, 3) under this law
+        (the relative law's is the exact law's, mixed: ``shaping.relative_mix``)."""
+        B = shaping_blocks(x, self.n, *self._args[:10], self.pairs(x), self.cut)
+        return relative_mix(B) if self.law == "relative" else B
 
     def jacobian(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Dense closed-loop Jacobian (12 n, 12 n)."""

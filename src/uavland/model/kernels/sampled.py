@@ -15,10 +15,14 @@ integrator p0 + v0 t + b t^2 / 2).
 
 Contacts between samples: a body's displacement over the interval is at most
 |v0| t + |b| t^2 / 2 (kd >= 0), so only the walls, obstacles and bodies within that reach are
-examined. For kd = 0 the squared gap along the interval is a polynomial in t of degree <= 4:
-its minima lie at the real roots of its derivative (``np.roots`` of a cubic), so evaluating it at
-0, at those roots and at the interval's end brackets the first crossing exactly, which bisection
-then locates to rounding. With drag (kd > 0) the gap is bracketed on 32 sub-intervals instead.
+examined: every contact kind of the continuous run's event (UAV-UAV, platform-platform, a UAV
+against another pair's platform, and against its own platform off the top cap: the sphere
+contact located as below, then kept only if the UAV centre is below LANDING_CAP (rp + rv) over
+the platform centre there). For kd = 0 the squared gap along the interval is a polynomial in t
+of degree <= 4: its minima lie at the real roots of its derivative (``np.roots`` of a cubic), so
+evaluating it at 0, at those roots and at the interval's end brackets the first crossing
+exactly, which bisection then locates to rounding. With drag (kd > 0) the gap is bracketed on
+32 sub-intervals instead.
 """
 
 from __future__ import annotations
@@ -34,12 +38,15 @@ from uavland.model.kernels.forces import (
     _rhs_row,
     _rhs_row_relative,
 )
+from uavland.model.kernels.gaps import LANDING_CAP
+from uavland.model.kernels.pairs import _max_move2
 
 __all__ = [
     "run_samples",
     "observe_final",
     "kernel_arguments",
-    "kernel_cross",
+    "pair_lists",
+    "REBUILD",
     "propagate",
     "CONTACT",
     "DIVERGED",
@@ -48,6 +55,7 @@ __all__ = [
 
 
 RUNNING, CONTACT, DIVERGED = 0, 1, 2
+REBUILD = 3  # the interaction radius's pair lists are stale: rebuild them, then go on
 _BRACKETS = 32  # sub-intervals of the bracketed search with drag
 _BISECTIONS = 80
 
@@ -62,10 +70,16 @@ def kernel_arguments(model):
     return model.code, tuple(model._args), model._all, model.cut
 
 
-def kernel_cross(model):
-    """The (UAV i, platform j != i) pairs (K, 2) whose gaps a compiled model checks (all of
-    them: the sampled loop has no interaction radius)."""
-    return model._all_cross
+def pair_lists(model, x):
+    """(pairs, cross, reference, limit) for the loop at state x: without an interaction radius
+    every pair (``Kernels._all``, ``_all_cross``; limit inf); with one, the cut's Verlet lists
+    rebuilt at x (``Kernels.pairs``, ``Kernels.cross``: the pairs closer than R + skin), valid
+    while no body is more than skin / 2 from ``reference`` (limit = (skin / 2)^2)."""
+    if model._all is not None:
+        return model._all, model._all_cross, np.empty(0), np.inf
+    model._verlet_lists.pop("cut", None)  # a fresh list at x (the loop found it stale)
+    pairs = model.pairs(x)
+    return pairs, model.cross(x), model._verlet_lists["cut"][1], (0.5 * model._skin) ** 2
 
 
 @_inline
@@ -272,6 +286,30 @@ def _earliest_contact(x, n, forcing, kd, tau, rp, rv, eta, oc, ro, reach_of):
                 t = _first_crossing(x, n, forcing, kd, tau, b, c, -1, none, r + rc, eta)
                 if t >= 0.0 and (best < 0.0 or t < best):
                     best = t
+        if b >= n:
+            continue
+        # UAV b against every platform (the contact kinds uav_platform and, off the top cap
+        # only, uav_own_platform: a UAV on its own platform's cap has landed)
+        for c in range(n, 2 * n):
+            rc = rv[c - n]
+            cb = _body_base(c, n)
+            reach = r + rc
+            both = move + reach_of[c]
+            if c - n == b and x[base + 2] - x[cb + 2] - both >= LANDING_CAP * reach:
+                continue  # above the cap for the whole interval: at most a landing
+            h2 = 0.0
+            for a in range(3):
+                h2 += (x[base + a] - x[cb + a]) ** 2
+            near = reach + both
+            if h2 <= near * near:
+                t = _first_crossing(x, n, forcing, kd, tau, b, c, -1, none, reach, eta)
+                if t >= 0.0 and c - n == b:  # own platform: where on it did it touch?
+                    dz = _moved(x, base, forcing, b, 2, kd[b], t)
+                    dz -= _moved(x, cb, forcing, c, 2, kd[c], t)
+                    if dz >= LANDING_CAP * reach:
+                        t = -1.0
+                if t >= 0.0 and (best < 0.0 or t < best):
+                    best = t
     return best
 
 
@@ -313,7 +351,7 @@ def _row(k, head, stride):
 
 @_jit
 def run_samples(
-    x, k0, k1, h, t_end, n, code, args, pairs, cut, delta,
+    x, k0, k1, chunk_start, h, t_end, n, code, args, pairs, cut, delta, reference, move_limit,
     amax, delay_samples, delay_fraction, buffer, history_x, history_f, applied, inv_ratio, kd,
     drag, wind_mean, gust, gust_phi, gust_step, pos_std, vel_std, noise, gust_noise, drop_u,
     dropout, rp, rv, eta, oc, ro, cross, Y, A, rate_fix, head, stride, track,
@@ -322,8 +360,12 @@ def run_samples(
     history_f, applied, gust, track).
 
     x (12 n,) true state at t_{k0}; applied (2 n, 3) the held command; gust (3,) the gust
-    velocity; noise (K, 2 n, 6), gust_noise (K, 3), drop_u (K, 2 n) this chunk's random numbers
-    (K = k1 - k0; empty when the matching disturbance is off).
+    velocity; noise (K, 2 n, 6), gust_noise (K, 3), drop_u (K, 2 n) the random numbers of the
+    chunk that starts at sample ``chunk_start`` (row k - chunk_start; empty when the matching
+    disturbance is off). pairs, cross: the pair lists of the law and the gaps; with an
+    interaction radius they hold the pairs within R + skin of ``reference`` (12 n,), and it returns
+    (REBUILD, k, t_k) before sample k once the true or the measured state has a body
+    (skin / 2)^2 = ``move_limit`` or more from there (nothing of sample k done yet).
 
     The delay is delay_samples + delay_fraction samples. A whole number (delay_fraction = 0):
     the command computed at t_k arrives at t_{k + delay_samples}, through buffer
@@ -354,8 +396,9 @@ def run_samples(
     pairs_u = pairs[UAV]
     pairs_v = pairs[PLATFORM]
     L = 0.0
+    cut_lists = move_limit < np.inf
     for k in range(k0, k1):
-        j = k - k0
+        j = k - chunk_start
         t_k = k * h
         tau = min((k + 1) * h, t_end) - t_k
         # measure (sensor noise) and evaluate the law
@@ -370,10 +413,15 @@ def run_samples(
             xm[:] = x
         if noisy and measured:
             for b in range(m):
-                base = _body_base(b, n)
+                at = _body_base(b, n)
                 for a in range(3):
-                    xm[base + a] += pos_std[b] * noise[j, b, a]
-                    xm[base + 3 + a] += vel_std[b] * noise[j, b, 3 + a]
+                    xm[at + a] += pos_std[b] * noise[j, b, a]
+                    xm[at + 3 + a] += vel_std[b] * noise[j, b, 3 + a]
+        if cut_lists and (
+            _max_move2(x, reference) >= move_limit
+            or (measured and _max_move2(xm, reference) >= move_limit)
+        ):
+            return REBUILD, k, t_k
         if measured:
             L = _law(xm, n, code, args, pairs, cut, delta, xdot, command)
         if noisy or fractional:

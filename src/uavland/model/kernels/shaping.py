@@ -7,6 +7,10 @@ attraction, plus the avoidance sum A_i = sum c / H of every term G_i multiplies)
 the Hessian of G~ with respect to its offset is scale I + curvature offset offset'
 (``uavland.model.shaping.shape``), so the exact Jacobian is the kernels' plus
 (1 + A_i) (d2G~ - I) on the bodies G_i depends on: a per-pair block, computed here.
+
+The relative law (code 2) takes f_uav = 2 g_p + g_v, f_platform = g_p + g_v from the exact
+gradient g (model.control.RelativeLaw), so its share is the same per-pair mix of the exact
+blocks (:func:`relative_mix`), as ``jacobian._relative_rows`` mixes the rest.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from uavland.model.kernels._jit import _inline, _jit
 from uavland.model.kernels.bundles import PLATFORM, PLATFORM_GAIN, UAV, UAV_GAIN
 from uavland.model.kernels.cut import _pair_phi
 
-__all__ = ["shaping_blocks"]
+__all__ = ["shaping_blocks", "relative_mix"]
 
 
 @_inline
@@ -118,4 +122,14 @@ def shaping_blocks(x, n, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, pairs
                         out[i, 1, 1, a, c] += v
                     else:
                         out[i, 1, 1, a, c] += v
+    return out
+
+
+def relative_mix(blocks: np.ndarray) -> np.ndarray:
+    """The relative law's share (n, 2, 2, 3, 3) from the exact law's ``shaping_blocks``: the
+    UAV row 2 B_uav + B_platform, the platform row B_uav + B_platform (the columns are pair
+    i's own positions, so the mix stays within the pair)."""
+    out = np.empty_like(blocks)
+    out[:, 0] = 2.0 * blocks[:, 0] + blocks[:, 1]
+    out[:, 1] = blocks[:, 0] + blocks[:, 1]
     return out
