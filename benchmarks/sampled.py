@@ -5,7 +5,9 @@
 
 Cases: n = 2 (Table I with delta_platform = 10 1/s, a damping a 50 Hz loop can realise; the
 paper's 1e6 needs > 500 kHz) to t = 2200 s, and n = 100 (``scenarios.random(100)``, same
-damping) to t = 20 s; at 50, 100 and 1000 Hz. "loop" is the compiled sampled loop alone
+damping) to t = 2.5 s (its uav 40 meets platform 60 at t = 2.73 s, continuous and sampled
+alike: the paper's L has no UAV-other-platform term); at 50, 100 and 1000 Hz. "us/sample"
+divides by the samples taken. "loop" is the compiled sampled loop alone
 (``uavland.sampled.run_sampled``, recording every sample); "simulate" is the whole plain
 ``simulate()`` call: the loop (which tracks the metrics on every sample), the diagnostics of
 the rows it records (at most ``sampled.SAMPLED_MAX_POINTS`` = 10,000, "rows") and the
@@ -22,6 +24,7 @@ import json
 import os
 import platform
 import sys
+import time
 from pathlib import Path
 
 import uavland
@@ -48,9 +51,23 @@ def _best(fn, repeat: int) -> float:
     return best_mean_ms(fn, repeat)[0] / 1e3
 
 
+def _best_cpu(fn, repeat: int) -> float:
+    """Best CPU time of this process over ``repeat`` warm calls of ``fn()`` in s: on a shared
+    machine (the development box has 2 cores for several jobs) the wall time also counts the
+    time other jobs held the core; the CPU time is what the call itself used."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return min(times)
+
+
 def case(name: str, scenario: uavland.Scenario, t_end: float, repeat: int) -> list[dict]:
     rows = []
     cont = _best(lambda: uavland.simulate(scenario, t_end=t_end), repeat)
+    cont_cpu = _best_cpu(lambda: uavland.simulate(scenario, t_end=t_end), repeat)
     r = uavland.simulate(scenario, t_end=t_end)
     rows.append(
         {
@@ -61,7 +78,9 @@ def case(name: str, scenario: uavland.Scenario, t_end: float, repeat: int) -> li
             "rate_hz": None,
             "samples": r.stats.steps,
             "rows": r.t.size,
+            "t_final": r.t_final,
             "simulate_s": cont,
+            "simulate_cpu_s": cont_cpu,
             "every_row_s": None,
             "loop_s": None,
             "per_sample_us": None,
@@ -72,13 +91,14 @@ def case(name: str, scenario: uavland.Scenario, t_end: float, repeat: int) -> li
     model = compiled_model(scenario.params, get_law("exact"))
     for rate in RATES:
         s = scenario.with_updates(control={"rate": rate})
-        samples = int(round(t_end * rate))
         loop = _best(lambda s=s: run_sampled(s, model, t_end), repeat)
         sim = _best(lambda s=s: uavland.simulate(s, t_end=t_end), repeat)
+        sim_cpu = _best_cpu(lambda s=s: uavland.simulate(s, t_end=t_end), repeat)
+        r = uavland.simulate(s, t_end=t_end)
+        samples = r.stats.steps  # taken (a run that stops at a contact takes fewer)
         every = None
         if samples <= EVERY_ROW_UP_TO:
             every = _best(lambda s=s: uavland.simulate(s, t_end=t_end, max_points=10**9), 1)
-        r = uavland.simulate(s, t_end=t_end)
         rows.append(
             {
                 "case": name,
@@ -88,7 +108,9 @@ def case(name: str, scenario: uavland.Scenario, t_end: float, repeat: int) -> li
                 "rate_hz": rate,
                 "samples": samples,
                 "rows": r.t.size,
+                "t_final": r.t_final,
                 "simulate_s": sim,
+                "simulate_cpu_s": sim_cpu,
                 "every_row_s": every,
                 "loop_s": loop,
                 "per_sample_us": 1e6 * loop / samples,
@@ -111,9 +133,10 @@ def main() -> None:
     if not args.quick:
         rows += case("table1-soft", _soft(uavland.scenarios.paper()), 2200.0, repeat)
     big = _soft(uavland.scenarios.random(pairs=100, obstacles=5, seed=0))
-    rows += case("random-100", big, 5.0 if args.quick else 20.0, repeat)
+    rows += case("random-100", big, 1.0 if args.quick else 2.5, repeat)
     head = f"{'case':<12} {'n':>4} {'t_end':>6} {'mode':<19} {'rate':>6} {'samples':>9} "
-    head += f"{'rows':>6} {'loop s':>8} {'us/sample':>9} {'simulate s':>10} {'every row s':>11}"
+    head += f"{'rows':>6} {'t_final':>7} {'loop s':>8} {'us/sample':>9} {'simulate s':>10} "
+    head += f"{'(cpu s)':>8} {'every row s':>11}"
     print(head + "  status")
     for row in rows:
         rate = "-" if row["rate_hz"] is None else f"{row['rate_hz']:g}"
@@ -122,8 +145,9 @@ def main() -> None:
         every = "-" if row["every_row_s"] is None else f"{row['every_row_s']:.3f}"
         print(
             f"{row['case']:<12} {row['n']:>4} {row['t_end']:>6g} {row['mode']:<19} {rate:>6} "
-            f"{row['samples']:>9} {row['rows']:>6} {loop:>8} {per:>9} "
-            f"{row['simulate_s']:>10.3f} {every:>11}  {row['status']}"
+            f"{row['samples']:>9} {row['rows']:>6} {row['t_final']:>7.4g} {loop:>8} {per:>9} "
+            f"{row['simulate_s']:>10.3f} {row['simulate_cpu_s']:>8.3f} {every:>11}  "
+            f"{row['status']}"
         )
     meta = {
         "machine": platform.platform(),

@@ -1,8 +1,10 @@
 """Compiled (numba) sampled-data loop: a digital controller with a zero-order hold.
 
-At t_k = k h the law is evaluated from the measured state (true state + sensor noise), saturated,
-sent through a delay of ``delay_samples`` samples and a lossy link (a lost sample keeps the last
-command), and the command that arrives is held until t_{k+1}. Between samples every body obeys
+At t_k = k h the law is evaluated from the measured state (true state + sensor noise; with a
+delay, the state measured delay seconds earlier: see :func:`run_samples`), saturated, sent
+through a lossy link (a lost sample keeps the last command), and the command that arrives is
+held until t_{k+1}. Every sample also goes into the metrics' tracker
+(:mod:`~uavland.model.kernels.tracking`). Between samples every body obeys
 
     dv/dt = b - kd v,    b = command / mass_ratio + drag * wind  (drag and wind: UAVs only)
 
