@@ -96,13 +96,6 @@ def check_control(scenario) -> None:
         if scenario.disturbances.active:
             raise ScenarioError("disturbances", "need a sampled controller (control.rate)")
         return
-    steps = c.delay * c.rate
-    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-        raise ScenarioError(
-            "control.delay",
-            f"{c.delay:g} s is not a whole number of samples at {c.rate:g} Hz "
-            f"(h = {1 / c.rate:g} s)",
-        )
     v = scenario.vehicles
     if c.saturate and v.uav.max_accel is None and v.platform.max_accel is None:
         raise ScenarioError(
@@ -268,8 +261,6 @@ class Scenario(_Frozen):
         check_control(self)
         if self.attraction.active and self.simulation.law == "paper":
             raise ScenarioError("attraction", "the printed law (law: paper) has no shaping")
-        if self.attraction.active and self.simulation.law == "relative":
-            raise ScenarioError("attraction", "not combined with law: relative yet (exact only)")
         if (problem := platform_motion_problem(self)) is not None:
             raise ScenarioError(*problem)
         return self
