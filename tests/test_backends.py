@@ -16,7 +16,7 @@ from uavland.model import potentials
 from uavland.model.state import pack
 
 REFERENCE = json.loads((Path(__file__).parent / "data" / "regression_table1.json").read_text())
-BACKENDS = ["cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda", "bdf-sparse"]
+BACKENDS = ["cvode-dense", "cvode-krylov", "radau", "radau-jit", "bdf", "lsoda", "bdf-sparse"]
 # Global error bound, in units of (rtol |x_ref| + atol), as in test_regression.py. scipy's BDF
 # (fixed-leading-coefficient, no tolerance scaling) measured 19.9 at rtol 1e-8 on Table I;
 # every other back-end measured <= 6.6 (CVODE runs at a tenth of the asked tolerance,
@@ -134,7 +134,7 @@ def test_default_switches_to_krylov_for_large_n():
     assert r.stats.njev >= 1  # the block preconditioner was set up
 
 
-@pytest.mark.parametrize("solver", ["cvode", "radau"])
+@pytest.mark.parametrize("solver", ["cvode", "radau", "radau-jit"])
 def test_max_points_thins_the_samples(paper, solver):
     full = uavland.simulate(paper, t_end=200.0, solver=solver)
     thin = uavland.simulate(paper, t_end=200.0, solver=solver, max_points=50)

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uavland.backends import cvode as _cvode  # registers the cvode back-ends first
+from uavland.backends import radau_jit as _radau_jit  # noqa: F401  (registers radau-jit)
 from uavland.backends import scipy_steppers as _scipy  # noqa: F401  (registers scipy's)
 from uavland.backends.base import BACKENDS, Problem, RunOutput, SaveAt, get_backend
 from uavland.model.contact import Contact, contact_from_kernels, find_contact
