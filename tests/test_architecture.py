@@ -42,7 +42,7 @@ LAYERS = [
     ("metrics", ("uavland.metrics", "uavland.feasibility")),
     ("result", ("uavland.result",)),
     ("plotting", ("uavland.plotting",)),
-    ("simulate", ("uavland.simulate", "uavland.sampled", "uavland.controller")),
+    ("simulate", ("uavland.simulate", "uavland.sampled", "uavland.controller", "uavland.ensemble")),
     ("runfolder", ("uavland.runfolder",)),
     ("flight", ("uavland.flight",)),
     (

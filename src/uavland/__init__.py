@@ -3,6 +3,7 @@
 from uavland import scenarios
 from uavland._version import __version__
 from uavland.controller import Command, Controller
+from uavland.ensemble import simulate_many
 from uavland.flight import fly  # RotorPy itself is imported only when flying
 from uavland.metrics import LandingCriteria
 from uavland.model.control import LAWS, ControlLaw, register_law
@@ -27,4 +28,5 @@ __all__ = [
     "fly",
     "scenarios",
     "simulate",
+    "simulate_many",
 ]

@@ -152,26 +152,38 @@ def summary_row(result, values: Iterable[tuple[str, Any]] = (), wall_s: float = 
     return row
 
 
-def _simulate_rows(batch: list[SweepRun], options: dict) -> list[dict]:
+def _numba_threads(one_thread: bool):
+    """numba on one thread while the runs themselves share the cores (a parallel scheduler:
+    see uavland.ensemble), else numba's own setting."""
+    from uavland.ensemble import single_threaded_numba
+
+    return single_threaded_numba() if one_thread else contextlib.nullcontext()
+
+
+def _simulate_rows(batch: list[SweepRun], options: dict, one_thread: bool = False) -> list[dict]:
     from uavland.simulate import simulate
 
     rows = []
-    for sweep_run in batch:
-        start = time.perf_counter()
-        result = simulate(sweep_run.scenario, **options)
-        rows.append(summary_row(result, sweep_run.values, time.perf_counter() - start))
+    with _numba_threads(one_thread):
+        for sweep_run in batch:
+            start = time.perf_counter()
+            result = simulate(sweep_run.scenario, **options)
+            rows.append(summary_row(result, sweep_run.values, time.perf_counter() - start))
     return rows
 
 
-def _simulate_into(batch: list[tuple[int, SweepRun]], options: dict, dataset: Dataset) -> int:
+def _simulate_into(
+    batch: list[tuple[int, SweepRun]], options: dict, dataset: Dataset, one_thread: bool = False
+) -> int:
     """Simulate each (index, run) and append its row, keyed by ``run``, as soon as it ends."""
     from uavland.simulate import simulate
 
-    for index, sweep_run in batch:
-        start = time.perf_counter()
-        result = simulate(sweep_run.scenario, **options)
-        row = summary_row(result, sweep_run.values, time.perf_counter() - start)
-        dataset.append([{"run": index, **row}])
+    with _numba_threads(one_thread):
+        for index, sweep_run in batch:
+            start = time.perf_counter()
+            result = simulate(sweep_run.scenario, **options)
+            row = summary_row(result, sweep_run.values, time.perf_counter() - start)
+            dataset.append([{"run": index, **row}])
     return len(batch)
 
 
@@ -233,6 +245,8 @@ def run(
     landing ...). ``scheduler``: "processes", "threads", "synchronous", or a
     ``dask.distributed.Client``. Runs go to the workers in batches of ``batch_size`` (default:
     about four batches per worker). ``progress`` shows Dask's progress bar (local schedulers).
+    Under any scheduler but "synchronous" numba runs on one thread inside each batch (the
+    runs already share the cores; see :mod:`uavland.ensemble`).
     """
     import dask
 
@@ -242,7 +256,8 @@ def run(
     if not items:
         return SweepTable()
     batches = _batches(items, num_workers, batch_size)
-    tasks = [dask.delayed(_simulate_rows)(batch, simulate_options) for batch in batches]
+    one_thread = scheduler != "synchronous"
+    tasks = [dask.delayed(_simulate_rows)(batch, simulate_options, one_thread) for batch in batches]
     results = _compute(tasks, scheduler, num_workers, progress)
     return SweepTable(row for rows in results for row in rows)
 
@@ -312,7 +327,10 @@ def run_into(
     todo = [(k, item) for k, item in enumerate(items) if k not in done]
     if todo:
         batches = _batches(todo, num_workers, batch_size)
-        tasks = [dask.delayed(_simulate_into)(b, simulate_options, dataset) for b in batches]
+        one_thread = scheduler != "synchronous"
+        tasks = [
+            dask.delayed(_simulate_into)(b, simulate_options, dataset, one_thread) for b in batches
+        ]
         _compute(tasks, scheduler, num_workers, progress)
     return SweepProgress(len(items), len(items) - len(todo), len(todo))
 

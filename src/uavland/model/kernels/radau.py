@@ -36,6 +36,7 @@ from uavland.model.kernels.forces import _rhs_into
 from uavland.model.kernels.gaps import _min_gap
 from uavland.model.kernels.jacobian import _dense_jac_into
 from uavland.model.kernels.pairs import _all_cross, _all_pairs
+from uavland.model.kernels.sampled import kernel_arguments
 
 __all__ = [
     "new_work",
@@ -137,8 +138,8 @@ def radau_inputs(model) -> tuple:
         raise ValueError("solver 'radau-jit': not with the threaded kernels")
     every = _all_pairs(model.n)
     gap_lists = (every, every, _all_cross(model.n))
-    arrs = tuple(model._args)
-    return model.n, model.code, model.delta, arrs, model._all, model.cut, gap_lists
+    code, arrs, pairs, cut = kernel_arguments(model)  # the one reader of Kernels' fields
+    return model.n, code, model.delta, arrs, pairs, cut, gap_lists
 
 
 # -- small dense LU (real or complex), partial pivoting -------------------------------------------

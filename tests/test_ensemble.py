@@ -1,0 +1,67 @@
+"""simulate_many: the same runs as simulate(), in input order, light Results as documented."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import COLLIDE
+
+import uavland
+from uavland import scenarios, sweep
+from uavland.ensemble import light_result
+
+
+@pytest.fixture(scope="module")
+def three():
+    """Three short Table I variants and one collision, in this order."""
+    grid = sweep.grid(scenarios.paper(), {"gains.zeta": [1, 5, 25]})
+    return [r.scenario for r in grid] + [uavland.Scenario.from_yaml(COLLIDE)]
+
+
+def test_results_equal_simulates_in_input_order(three):
+    many = uavland.simulate_many(three, workers=0, t_end=60.0, max_points=None)
+    assert [r.scenario.name for r in many] == [s.name for s in three]
+    for scenario, got in zip(three, many, strict=True):
+        one = uavland.simulate(scenario, t_end=60.0, solver="radau-jit")
+        assert got.status is one.status and got.message == one.message
+        np.testing.assert_array_equal(got.t, one.t)
+        np.testing.assert_array_equal(got.y, one.y)
+        assert got.metrics == one.metrics
+    assert many[-1].status is uavland.Status.COLLISION
+
+
+def test_light_results_keep_the_full_runs_metrics(paper):
+    full = uavland.simulate(paper, solver="radau-jit")
+    light = light_result(full, 50)
+    assert light.t.size <= 50 and light.t[0] == 0.0 and light.t[-1] == full.t[-1]
+    assert set(light.t.tolist()) <= set(full.t.tolist())
+    assert light.metrics == full.metrics  # landing times from every step, not from 50
+    assert light.dense is None and light.model is None
+    k = np.searchsorted(full.t, light.t)
+    np.testing.assert_array_equal(light.lyapunov, full.lyapunov[k])
+    np.testing.assert_array_equal(
+        light.clearance["uav_obstacle"], full.clearance["uav_obstacle"][k]
+    )
+    with pytest.raises(ValueError, match="max_points"):
+        light_result(full, 1)
+
+
+def test_a_process_pool_gives_the_same_results(three):
+    """Two spawned workers, chunks of one run: the same Results as in this process."""
+    here = uavland.simulate_many(three, workers=0, t_end=20.0, max_points=30)
+    pool = uavland.simulate_many(three, workers=2, chunk_size=1, t_end=20.0, max_points=30)
+    for a, b in zip(here, pool, strict=True):
+        np.testing.assert_array_equal(a.y, b.y)
+        assert a.metrics == b.metrics and a.status is b.status
+
+
+def test_bad_calls_fail_before_running(three):
+    with pytest.raises(ValueError, match="progress"):
+        uavland.simulate_many(three, progress=print)
+    with pytest.raises(TypeError, match="no option 'rtoll'"):
+        uavland.simulate_many(three, rtoll=1e-6)
+    with pytest.raises(ValueError, match="unknown solver"):
+        uavland.simulate_many(three, solver="euler")
+    with pytest.raises(TypeError, match=r"scenarios\[1\]"):
+        uavland.simulate_many([three[0], "paper"])
+    assert uavland.simulate_many([]) == []
