@@ -17,8 +17,10 @@ Jacobian and the LU factors. What differs is where it runs and how it solves:
   of a (12 n)^2 one, the same solution to rounding;
 * contact events: after each accepted step the gap min(smallest surface gap, 1 m) is checked
   at the step's interior fractions INTERIOR_CHECKS and its end on the step's collocation
-  polynomial (the dense output), as backends/scipy_steppers.py does; a crossing is located by
-  bisection on that polynomial to XTOL + XTOL |t|.
+  polynomial (the dense output), as backends/scipy_steppers.py does, unless the gap at the
+  step's start exceeds twice the furthest any body can move on that polynomial (then no
+  contact fits in the step and only its end is checked); a crossing is located by bisection
+  on that polynomial to XTOL + XTOL |t|.
 
 State of a run lives in the arrays of :func:`new_work` (so a run can be resumed: the
 ``progress`` path calls :func:`radau_run` in chunks of steps); each call returns the accepted
@@ -91,6 +93,7 @@ EPS = np.finfo(float).eps
 # the event checks (backends.base.INTERIOR_CHECKS, written out for the kernel cache key)
 INTERIOR_CHECKS = np.array([0.25, 0.5, 0.75, 1.0])
 EVENT_GAP_CAP = 1.0  # facade.EVENT_GAP_CAP
+SKIP_MARGIN = 1.5  # the skip test's safety factor on its (already rigorous) bound
 XTOL = 1e-12  # bisection tolerance of a contact time: XTOL + XTOL |t| seconds
 
 # run status codes (FAILED: the step size fell below 10 ulps of t)
@@ -209,31 +212,43 @@ def _vel(a):
 
 
 @_jit
-def _schur_factor(J, a, S, piv):
+def _split_indices(k):
+    """(positions (k,), velocities (k,)): the state index of each position / velocity."""
+    pos = np.empty(k, dtype=np.int64)
+    vel = np.empty(k, dtype=np.int64)
+    for a in range(k):
+        pos[a] = _pos(a)
+        vel[a] = _vel(a)
+    return pos, vel
+
+
+@_jit
+def _schur_factor(J, a, S, piv, pos, vel):
     """S = a^2 I - a Fv - Fq factored in place (a real or complex); False if singular."""
     k = S.shape[0]
     for r in range(k):
-        vr = _vel(r)
+        vr = vel[r]
         for c in range(k):
-            S[r, c] = -a * J[vr, _vel(c)] - J[vr, _pos(c)]
+            S[r, c] = -a * J[vr, vel[c]] - J[vr, pos[c]]
         S[r, r] += a * a
     return _lu_factor(S, piv)
 
 
 @_jit
-def _schur_solve(J, a, S, piv, r, z, w):
+def _schur_solve(J, a, S, piv, pos, vel, r, z, w):
     """z (m,) = (a I - J)^-1 r with S from :func:`_schur_factor`; w (k,) scratch."""
     k = S.shape[0]
     for i in range(k):
-        vi = _vel(i)
+        vi = vel[i]
         s = a * r[vi]
         for c in range(k):
-            s += J[vi, _pos(c)] * r[_pos(c)]
+            pc = pos[c]
+            s += J[vi, pc] * r[pc]
         w[i] = s
     _lu_solve(S, piv, w)
     for i in range(k):
-        z[_vel(i)] = w[i]
-        z[_pos(i)] = (r[_pos(i)] + w[i]) / a
+        z[vel[i]] = w[i]
+        z[pos[i]] = (r[pos[i]] + w[i]) / a
 
 
 # -- helpers --------------------------------------------------------------------------------------
@@ -286,6 +301,7 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
     pu, pv, cross = gap_lists
     m = y.size
     k_half = m // 2
+    pos, vel = _split_indices(k_half)
     newton_tol = max(10.0 * EPS / rtol, min(0.03, rtol**0.5))
 
     cap = max(16, min(max_steps, 4096))
@@ -342,6 +358,7 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
         sc[_CURRENT_JAC] = 1.0
     status = RUNNING
     t_stop = t
+    gap_start = min(_min_gap(y, n, rp, rv, eta, oc, ro, pu, pv, cross), EVENT_GAP_CAP)
     while count < max_steps:
         if t >= t_end:
             status = DONE
@@ -387,8 +404,8 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
             converged = False
             while not converged:
                 if not has_lu:
-                    ok_r = _schur_factor(J, MU_REAL / h, S_re, piv[0])
-                    ok_c = _schur_factor(J, MU_COMPLEX / h, S_co, piv[1])
+                    ok_r = _schur_factor(J, MU_REAL / h, S_re, piv[0], pos, vel)
+                    ok_c = _schur_factor(J, MU_COMPLEX / h, S_co, piv[1], pos, vel)
                     sc[_NLU] += 1
                     has_lu = ok_r and ok_c
                     if not has_lu:
@@ -430,8 +447,8 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
                             + TI_COMPLEX[2] * F[2, i]
                             - M_complex * (W[1, i] + 1j * W[2, i])
                         )
-                    _schur_solve(J, M_real, S_re, piv[0], fr, zr, wr)
-                    _schur_solve(J, M_complex, S_co, piv[1], fc, zc, wc)
+                    _schur_solve(J, M_real, S_re, piv[0], pos, vel, fr, zr, wr)
+                    _schur_solve(J, M_complex, S_co, piv[1], pos, vel, fc, zc, wc)
                     acc = 0.0
                     for i in range(m):
                         dW[0, i] = zr[i]
@@ -473,7 +490,7 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
                 y_new[i] = y[i] + Z[2, i]
                 ZE[i] = (Z[0, i] * E[0] + Z[1, i] * E[1] + Z[2, i] * E[2]) / h
                 fr[i] = f[i] + ZE[i]
-            _schur_solve(J, MU_REAL / h, S_re, piv[0], fr, err, wr)
+            _schur_solve(J, MU_REAL / h, S_re, piv[0], pos, vel, fr, err, wr)
             for i in range(m):
                 scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
             error_norm = _rms(err, scale)
@@ -485,7 +502,7 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
                 sc[_NFEV] += 1
                 for i in range(m):
                     fr[i] = f_new[i] + ZE[i]
-                _schur_solve(J, MU_REAL / h, S_re, piv[0], fr, err, wr)
+                _schur_solve(J, MU_REAL / h, S_re, piv[0], pos, vel, fr, err, wr)
                 error_norm = _rms(err, scale)
             if error_norm > 1:
                 factor = _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old)
@@ -522,14 +539,33 @@ def radau_run(work, n, law, delta, arrs, pairs, cut, gap_lists, t_end, rtol, ato
         for i in range(m):
             for j in range(3):
                 Q[i, j] = Z[0, i] * P[0, j] + Z[1, i] * P[1, j] + Z[2, i] * P[2, j]
-        # contact check on the step's polynomial (never integrate through a contact)
+        # contact check on the step's polynomial (never integrate through a contact). Every
+        # gap is 1-Lipschitz in each body's position and a pair gap moves with two bodies, so
+        # while the gap at the step's start exceeds twice the most any body can move on the
+        # polynomial (|Q1| + |Q2| + |Q3| for s in [0, 1]) no contact fits in the step, and
+        # only the end state is checked (its gap starts the next step).
         hit = -1.0
-        for c in range(INTERIOR_CHECKS.size):
-            tc = t + INTERIOR_CHECKS[c] * h
-            dense_eval(t, h, y, Q, tc, probe)
-            if min(_min_gap(probe, n, rp, rv, eta, oc, ro, pu, pv, cross), EVENT_GAP_CAP) <= 0:
-                hit = tc
-                break
+        reach = 0.0
+        for b in range(2 * n):
+            base = 12 * (b // 2) + 6 * (b % 2)
+            move2 = 0.0
+            for a in range(3):
+                r_a = abs(Q[base + a, 0]) + abs(Q[base + a, 1]) + abs(Q[base + a, 2])
+                move2 += r_a * r_a
+            reach = max(reach, np.sqrt(move2))
+        if gap_start > SKIP_MARGIN * 2.0 * reach:
+            gap_end = min(_min_gap(y_new, n, rp, rv, eta, oc, ro, pu, pv, cross), EVENT_GAP_CAP)
+            if gap_end <= 0:  # cannot happen by the bound; checked all the same
+                hit = t_new
+        else:
+            for c in range(INTERIOR_CHECKS.size):
+                tc = t + INTERIOR_CHECKS[c] * h
+                dense_eval(t, h, y, Q, tc, probe)
+                gap_end = min(_min_gap(probe, n, rp, rv, eta, oc, ro, pu, pv, cross), EVENT_GAP_CAP)
+                if gap_end <= 0:
+                    hit = tc
+                    break
+        gap_start = gap_end
         if count == out_t.size:  # grow the step buffers
             grow = 2 * out_t.size
             nt = np.empty(grow)
