@@ -6,7 +6,8 @@ changed helper can never leave its callers' cache stale), ``cut`` (the smooth pa
 thread), ``threaded`` (the RHS on numba threads), ``jacobian`` (dense and block Jacobians),
 ``precond`` (the block preconditioner), ``gaps`` (surface gaps, events, diagnostics),
 ``shaping`` (the attraction shaping's owner prologue and Jacobian share, uavland.shaping),
-``sampled`` (the sampled-data loop of uavland.sampled) and ``facade`` (:class:`Kernels`,
+``sampled`` (the sampled-data loop of uavland.sampled), ``radau`` and ``radau_linalg`` (the
+compiled Radau IIA 5 loop of the ``radau-jit`` back-end) and ``facade`` (:class:`Kernels`,
 the one object the rest of uavland calls).
 
 These compute exactly what :mod:`uavland.model.potentials`, :mod:`uavland.model.control` and
