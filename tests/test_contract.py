@@ -23,6 +23,7 @@ def test_registry_holds_every_documented_back_end():
         "cvode-dense",
         "cvode-krylov",
         "radau",
+        "radau-jit",
         "bdf",
         "lsoda",
         "bdf-sparse",
@@ -55,7 +56,7 @@ def test_save_at_rejects_what_it_cannot_mean():
     assert SaveAt().every_step and not SaveAt(max_points=3).every_step
 
 
-@pytest.mark.parametrize("solver", ["cvode", "radau"])
+@pytest.mark.parametrize("solver", ["cvode", "radau", "radau-jit"])
 def test_every_back_end_returns_one_output_type_with_one_dense_form(paper, solver):
     law = get_law("exact")
     for save in (SaveAt(), SaveAt(t_eval=np.linspace(0.0, 5.0, 6)), SaveAt(max_points=4)):

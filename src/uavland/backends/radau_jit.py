@@ -6,7 +6,8 @@ into compiled code (no Python per step), where scipy's stepper and scikit-sundae
 several Python calls per step. The contract of :mod:`uavland.backends.base` holds: the gaps are
 checked on every accepted step (at INTERIOR_CHECKS and the end of the step, on its collocation
 polynomial), a crossing is located by bisection and the run stops there; the dense output is
-the steps' own collocation polynomials (scipy's RadauDenseOutput), kept for every step.
+the steps' own collocation polynomials (scipy's RadauDenseOutput), kept for every step
+(None with ``max_points``, as the contract has it for thinned samples).
 
 Scope: the compiled model without an interaction radius, attraction shaping or threads (the
 small scenarios it is for: Table I, sweeps, ensembles); anything else is a ValueError naming
@@ -113,6 +114,8 @@ class RadauJitBackend(Backend):
         else:
             message = f"solver failed at t = {t_stop:.6g}: the step size fell below 10 ulps of t"
         t, y = self._samples(problem, steps_t, steps_x, dense, contact is not None)
+        if problem.save.max_points is not None:
+            dense = None  # thinned samples keep no interpolant (the contract; simulate's Hermite)
         return RunOutput(
             t=t,
             y=y,
