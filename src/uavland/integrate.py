@@ -13,6 +13,8 @@ output type with one dense-output form) and is found by name in its registry:
   with the dense analytic Jacobian (compiled when the law has a kernel, numpy otherwise);
 * ``"bdf-sparse"``: scipy BDF with the per-pair block-diagonal part of the Jacobian as a
   sparse matrix (an approximate Newton matrix for large n; measured in docs/performance.md).
+* ``"radau-jit"``: scipy's Radau IIA 5 ported to numba, the whole step loop one compiled call
+  (:mod:`uavland.backends.radau_jit`; the compiled model without a cut, shaping or threads).
 
 An unknown name, or a kernel-only back-end asked for a law without a compiled kernel, is a
 ValueError: nothing is substituted here (``simulate`` documents its one rule for user laws).

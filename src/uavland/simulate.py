@@ -73,8 +73,9 @@ def simulate(
         n <= AUTO_SAMPLING_MIN_N = 100 pairs; beyond, see ``max_points``).
     solver: "cvode" (default: SUNDIALS CVODE BDF on the compiled model, dense LU for small n,
         GMRES with a per-pair block preconditioner for n >= integrate.KRYLOV_MIN_N),
-        "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda" (scipy.integrate) or
-        "bdf-sparse"; always with an analytic Jacobian (see :mod:`uavland.integrate` and
+        "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda" (scipy.integrate),
+        "bdf-sparse" or "radau-jit" (scipy's Radau compiled whole with numba; small n, no
+        interaction radius); always with an analytic Jacobian (see :mod:`uavland.integrate` and
         docs/performance.md). One rule, applied here and nowhere else: a law without a
         compiled kernel (a user-defined one) runs on "radau" when the default "cvode" is
         asked for; ``Result.stats.solver`` says which ran. Any other name that cannot run the
