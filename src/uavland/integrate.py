@@ -13,6 +13,8 @@ output type with one dense-output form) and is found by name in its registry:
   with the dense analytic Jacobian (compiled when the law has a kernel, numpy otherwise);
 * ``"bdf-sparse"``: scipy BDF with the per-pair block-diagonal part of the Jacobian as a
   sparse matrix (an approximate Newton matrix for large n; measured in docs/performance.md).
+* ``"radau-jit"``: scipy's Radau IIA 5 ported to numba, the whole step loop one compiled call
+  (:mod:`uavland.backends.radau_jit`; the compiled model without a cut, shaping or threads).
 
 An unknown name, or a kernel-only back-end asked for a law without a compiled kernel, is a
 ValueError: nothing is substituted here (``simulate`` documents its one rule for user laws).
@@ -27,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uavland.backends import cvode as _cvode  # registers the cvode back-ends first
+from uavland.backends import radau_jit as _radau_jit  # noqa: F401  (registers radau-jit)
 from uavland.backends import scipy_steppers as _scipy  # noqa: F401  (registers scipy's)
 from uavland.backends.base import BACKENDS, Problem, RunOutput, SaveAt, get_backend
 from uavland.model.contact import Contact, contact_from_kernels, find_contact

@@ -7,7 +7,8 @@ thread), ``threaded`` (the RHS on numba threads), ``jacobian`` (dense and block 
 ``precond`` (the block preconditioner), ``gaps`` (surface gaps, events, diagnostics),
 ``shaping`` (the attraction shaping's owner prologue and Jacobian share, uavland.shaping),
 ``sampled`` (the sampled-data loop of uavland.sampled), ``planar`` (the held platform z
-rows of ``platform_motion: planar``) and ``facade`` (:class:`Kernels`,
+rows of ``platform_motion: planar``), ``radau`` and ``radau_linalg`` (the compiled Radau
+IIA 5 loop of the ``radau-jit`` back-end) and ``facade`` (:class:`Kernels`,
 the one object the rest of uavland calls).
 
 These compute exactly what :mod:`uavland.model.potentials`, :mod:`uavland.model.control` and
