@@ -114,6 +114,9 @@ def test_relative_law_and_more_pairs_run():
 def test_what_it_does_not_run_is_a_value_error(paper):
     with pytest.raises(ValueError, match="radau-jit.*interaction_radius"):
         uavland.simulate(paper, t_end=1.0, solver="radau-jit", interaction_radius=60.0)
+    planar = uavland.Scenario.model_validate({**paper.model_dump(), "platform_motion": "planar"})
+    with pytest.raises(ValueError, match="radau-jit.*planar"):
+        uavland.simulate(planar, t_end=1.0, solver="radau-jit")
 
 
 def test_a_non_finite_start_fails_without_looping(paper):

@@ -133,13 +133,16 @@ def new_work(x0: np.ndarray) -> tuple:
 def radau_inputs(model) -> tuple:
     """(n, law code, delta, model arrays, pairs, cut, gap lists) of a
     :class:`~uavland.model.kernels.Kernels` for :func:`radau_run`; ValueError if the model is
-    one the compiled loop does not run (an interaction radius, attraction shaping, threads)."""
+    one the compiled loop does not run (an interaction radius, attraction shaping, threads,
+    ``platform_motion: planar``, whose held rows the loop does not apply)."""
     if model.interaction_radius is not None:
         raise ValueError("solver 'radau-jit': no interaction_radius (all pairs only)")
     if model.shaped:
         raise ValueError("solver 'radau-jit': no attraction shaping (its Jacobian share)")
     if model.threaded:
         raise ValueError("solver 'radau-jit': not with the threaded kernels")
+    if model.planar:
+        raise ValueError("solver 'radau-jit': not with platform_motion: planar (use cvode)")
     every = _all_pairs(model.n)
     gap_lists = (every, every, _all_cross(model.n))
     code, arrs, pairs, cut = kernel_arguments(model)  # the one reader of Kernels' fields
