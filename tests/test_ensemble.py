@@ -46,6 +46,7 @@ def test_light_results_keep_the_full_runs_metrics(paper):
         light_result(full, 1)
 
 
+@pytest.mark.slow  # ~45 s: each spawned worker compiles or loads the kernels
 def test_a_process_pool_gives_the_same_results(three):
     """Two spawned workers, chunks of one run: the same Results as in this process."""
     here = uavland.simulate_many(three, workers=0, t_end=20.0, max_points=30)

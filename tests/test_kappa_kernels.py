@@ -204,6 +204,7 @@ def test_cut_beyond_every_distance_is_the_uncut_model(cut_kcase):
     assert far.pairs(x)[CROSS].shape[0] == sc.n * (sc.n - 1)
 
 
+@pytest.mark.slow  # ~55 s: compiles the threaded kernels for the list with CROSS slots
 @pytest.mark.parametrize("law", LAWS)
 def test_threaded_kernels_with_avoidance_match_the_serial_ones(law):
     sc = with_avoidance(grid_scenario(40, False, seed=7), kappa=20.0)

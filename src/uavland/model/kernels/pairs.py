@@ -262,12 +262,16 @@ def _max_move2_par(x, ref):
     return move.max()
 
 
-@_pjit
+@_jit
 def _gather_gain(gain, idx):
-    """(gain_ij, gain_ji) (K, 2) of the pairs idx (K, 2) from the (n, n) matrix gain."""
+    """(gain_ij, gain_ji) (K, 2) of the pairs idx (K, 2) from the (n, n) matrix gain.
+
+    Serial: a gather is memory-bound, and numba's thread pool cost ~36 ms a call on a loaded
+    2-core machine (0.012 ms on one thread), which every small run paid when building its
+    model (measured for simulate_many, issue 15)."""
     K = idx.shape[0]
     out = np.empty((K, 2))
-    for k in nb.prange(K):
+    for k in range(K):
         i = idx[k, 0]
         j = idx[k, 1]
         out[k, 0] = gain[i, j]
