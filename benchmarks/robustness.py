@@ -24,6 +24,7 @@ from pathlib import Path
 from uavland import robustness as rb
 from uavland.dataset import open_dataset
 from uavland.io import load_scenario
+from uavland.study_report import write_outputs
 
 HERE = Path(__file__).resolve().parent
 
@@ -58,9 +59,13 @@ def main() -> None:
         start = time.perf_counter()
         study = rb.robustness(
             base, args.trials, 1, Path(tmp) / "study", unc,
-            scheduler="processes", num_workers=args.workers,
+            scheduler="processes", num_workers=args.workers, report=False,
         )  # fmt: skip
-        t_study = time.perf_counter() - start
+        t_trials = time.perf_counter() - start
+        start = time.perf_counter()  # the report and stats.json, as the CLI writes them
+        write_outputs(study, lambda k: rb.trial_scenario(base, unc, 1, k))
+        t_report = time.perf_counter() - start
+        t_study = t_trials + t_report
     same = [{k: v for k, v in r.items() if k != "wall_s"} for r in loop_rows] == [
         {k: v for k, v in r.items() if k != "wall_s"} for r in study.rows
     ]
@@ -75,6 +80,8 @@ def main() -> None:
         "load_average_1min": os.getloadavg()[0],
         "loop_s": round(t_loop, 3),
         "loop_trials_per_s": round(args.trials / t_loop, 2),
+        "study_trials_s": round(t_trials, 3),
+        "study_report_s": round(t_report, 3),
         "study_s": round(t_study, 3),
         "study_trials_per_s": round(args.trials / t_study, 2),
         "speedup": round(t_loop / t_study, 3),

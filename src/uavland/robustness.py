@@ -174,6 +174,9 @@ def is_success(row: dict) -> bool:
     return bool(row["all_landed"]) and row["status"] not in _FAILED and bool(row["envelope_ok"])
 
 
+TRIAL_MAX_POINTS = 200  # rows a sampled trial records (its metrics use every sample)
+
+
 def trial_row(base: Scenario, uncertainties: Uncertainties, seed: int, trial: int) -> dict:
     """Run trial ``trial`` and return its row (the :func:`uavland.sweep.summary_row` columns
     plus ``trial``, ``seed`` and ``success``). A draw that is not a valid scenario is a row of
@@ -193,7 +196,11 @@ def trial_row(base: Scenario, uncertainties: Uncertainties, seed: int, trial: in
             "wall_s": time.perf_counter() - start,
         }
     else:
-        result = simulate(scenario)
+        # a sampled trial's metrics come from every control sample (the compiled loop's
+        # tracking), whatever it records, so a trial records only TRIAL_MAX_POINTS rows: the
+        # row is the same as a plain simulate()'s (tested), and each trial is ~20 % cheaper
+        sampled = scenario.control.rate is not None
+        result = simulate(scenario, max_points=TRIAL_MAX_POINTS if sampled else None)
         row = summary_row(result, (), time.perf_counter() - start)
     row = {"trial": trial, "seed": trial_seed(seed, trial), **row}
     row["success"] = is_success(row)
