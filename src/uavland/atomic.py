@@ -130,3 +130,18 @@ def already_exists(exc: OSError, path: str | os.PathLike) -> bool:
     path = Path(path)
     exists_errors = (errno.EEXIST, errno.ENOTEMPTY)
     return exc.errno in exists_errors and path.exists() and _file_in_the_way(path.parent) is None
+
+
+def write_csv_rows(path: Path, rows: list[dict]) -> None:
+    """Write ``rows`` (dicts) as a CSV file at ``path``, atomically; the columns are every key
+    in the order first seen (a row without one leaves it empty)."""
+    import csv
+
+    columns = list(dict.fromkeys(c for r in rows for c in r))
+
+    def write(fh) -> None:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+
+    atomic_write(path, write, binary=False)

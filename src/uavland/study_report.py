@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavland.atomic import atomic_write
+from uavland.atomic import atomic_write, write_csv_rows
 
 __all__ = ["StudyStats", "WorstTrial", "wilson_interval", "statistics", "write_outputs"]
 
@@ -148,22 +148,9 @@ def write_outputs(study, scenario_of) -> None:
         replays[w.trial] = f"uavland run {path}"
     doc = _json_safe(asdict(stats) | {"replay": {str(k): v for k, v in replays.items()}})
     atomic_write(out / "stats.json", lambda fh: json.dump(doc, fh, indent=2), binary=False)
-    _write_csv(out / "trials.csv", study.rows)
+    write_csv_rows(out / "trials.csv", study.rows)
     html = report_html(study, replays)
     atomic_write(out / "report.html", lambda fh: fh.write(html), binary=False)
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    import csv
-
-    columns = list(dict.fromkeys(c for r in rows for c in r))
-
-    def write(fh) -> None:
-        writer = csv.DictWriter(fh, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-
-    atomic_write(path, write, binary=False)
 
 
 def _fmt(value: float, spec: str = ".4g") -> str:

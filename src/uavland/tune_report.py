@@ -10,12 +10,11 @@ numbers. Each file is written atomically.
 
 from __future__ import annotations
 
-import csv
 import html as _html
 import math
 from pathlib import Path
 
-from uavland.atomic import atomic_write
+from uavland.atomic import atomic_write, write_csv_rows
 
 __all__ = ["trial_rows", "write_outputs", "report_html"]
 
@@ -33,17 +32,6 @@ def trial_rows(study) -> list[dict]:
     return rows
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    columns = list(dict.fromkeys(c for r in rows for c in r))
-
-    def write(fh) -> None:
-        writer = csv.DictWriter(fh, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-
-    atomic_write(path, write, binary=False)
-
-
 def write_outputs(study, result) -> list[Path]:
     """best.yaml (when a trial is feasible), trials.csv and report.html in ``result.out``."""
     from uavland.io import save_scenario
@@ -52,7 +40,7 @@ def write_outputs(study, result) -> list[Path]:
     files = []
     if result.best_scenario is not None:
         files.append(save_scenario(result.best_scenario, out / "best.yaml"))
-    _write_csv(out / "trials.csv", trial_rows(study))
+    write_csv_rows(out / "trials.csv", trial_rows(study))
     files.append(out / "trials.csv")
     text = report_html(study, result)
     atomic_write(out / "report.html", lambda fh: fh.write(text), binary=False)
