@@ -157,12 +157,26 @@ def _fmt(value: float, spec: str = ".4g") -> str:
     return "-" if not math.isfinite(value) else format(value, spec)
 
 
+def page_head(title: str) -> str:
+    """The head of a self-contained study report (robustness and tuning): plotly.js inline, so
+    the page works offline, and the table style; ``title`` is escaped here."""
+    import html
+
+    from plotly.offline import get_plotlyjs
+
+    return f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<script type="text/javascript">{get_plotlyjs()}</script>
+<style>body{{font-family:sans-serif;margin:2em}}
+td,th{{padding:2px 8px;border-bottom:1px solid #ddd}}</style>
+</head>"""
+
+
 def report_html(study, replays: dict[int, str]) -> str:
     """The study report: the statistics, two histograms and the worst trials (self-contained)."""
     import html as _html
 
     import plotly.graph_objects as go
-    from plotly.offline import get_plotlyjs
     from plotly.subplots import make_subplots
 
     stats = study.stats
@@ -187,12 +201,7 @@ def report_html(study, replays: dict[int, str]) -> str:
         f"<td>{_html.escape(w.message[:300])}</td></tr>"
         for w in stats.worst
     )
-    return f"""<!DOCTYPE html>
-<html><head><meta charset="utf-8"><title>robustness: {_html.escape(study.scenario.name)}</title>
-<script type="text/javascript">{get_plotlyjs()}</script>
-<style>body{{font-family:sans-serif;margin:2em}}
-td,th{{padding:2px 8px;border-bottom:1px solid #ddd}}</style>
-</head><body>
+    return f"""{page_head("robustness: " + study.scenario.name)}<body>
 <h1>Robustness study: {_html.escape(study.scenario.name)}</h1>
 <p>{stats.trials} trials, seed {study.seed}; uncertainties: {unc}.</p>
 <p><b>success rate {100 * stats.success:.1f} %</b> ({stats.successes} of {stats.trials}: every pair

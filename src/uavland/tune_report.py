@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from uavland.atomic import atomic_write, write_csv_rows
+from uavland.study_report import page_head
 
 __all__ = ["trial_rows", "write_outputs", "report_html"]
 
@@ -74,8 +75,6 @@ def _plots(study) -> str:
 
 def report_html(study, result) -> str:
     """The tuning report (self-contained HTML)."""
-    from plotly.offline import get_plotlyjs
-
     settings = result.settings
     best = result.best
     if best is None:
@@ -105,12 +104,7 @@ def report_html(study, result) -> str:
         )
     robust = settings["robust"]
     runs = f"{robust} disturbed runs each (the worst counts)" if robust else "one run each"
-    return f"""<!DOCTYPE html>
-<html><head><meta charset="utf-8"><title>tune: {_html.escape(result.scenario.name)}</title>
-<script type="text/javascript">{get_plotlyjs()}</script>
-<style>body{{font-family:sans-serif;margin:2em}}
-td,th{{padding:2px 8px;border-bottom:1px solid #ddd}}</style>
-</head><body>
+    return f"""{page_head("tune: " + result.scenario.name)}<body>
 <h1>Tuning study: {_html.escape(result.scenario.name)}</h1>
 <p>{result.trials} finished trials ({runs}), {result.feasible} feasible; clearance margin
 {settings["margin"]:g} m, seed {settings["seed"]}; optuna TPE sampler, study database
