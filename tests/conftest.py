@@ -114,9 +114,12 @@ def table1_paper(paper):
 def poison_compiled_rhs(monkeypatch, after: int = 200) -> None:
     """Make the compiled RHS return NaN everywhere from its ``after``-th call on, so that CVODE
     fails (a state-dependent poison, e.g. "below z = 99", can leave the solver creeping up to
-    its edge instead)."""
+    its edge instead). CVODE's compiled callbacks (backends/cvode_jit.py) do not go through
+    Kernels.bound, so they are switched off: the run takes scikit-sundae's path."""
+    from uavland.backends import cvode
     from uavland.model.kernels import Kernels
 
+    monkeypatch.setattr(cvode, "compiled_applies", lambda model: False)
     real = Kernels.bound
     calls = [0]
 

@@ -68,7 +68,7 @@ LAYERS = [
 ALLOWED_UP = {("uavland.result", "uavland.plotting.figures")}
 
 # What model/ may import from outside the package: the numerical libraries and the stdlib.
-MODEL_THIRD_PARTY = {"numpy", "numba"}
+MODEL_THIRD_PARTY = {"numpy", "numba", "llvmlite"}  # llvmlite: numba's code generator (intrinsics)
 FORBIDDEN_IN_MODEL = {"pydantic", "yaml", "scipy", "matplotlib", "plotly", "dask", "sksundae"}
 
 

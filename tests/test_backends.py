@@ -20,8 +20,9 @@ BACKENDS = ["cvode-dense", "cvode-krylov", "radau", "radau-jit", "bdf", "lsoda",
 # Global error bound, in units of (rtol |x_ref| + atol), as in test_regression.py. scipy's BDF
 # (fixed-leading-coefficient, no tolerance scaling) measured 19.9 at rtol 1e-8 on Table I;
 # every other back-end measured <= 6.6 (CVODE runs at a tenth of the asked tolerance,
-# backends/cvode.py TOL_SCALE).
-GLOBAL_FACTOR = {"bdf": 30.0, "bdf-sparse": 30.0}
+# backends/cvode.py TOL_SCALE). scipy's LSODA (no tolerance scaling either) measured 7.1
+# (exact law) and 17.6 (paper law, at t = 40 s) with scipy 1.17.1, 2026-12-18.
+GLOBAL_FACTOR = {"bdf": 30.0, "bdf-sparse": 30.0, "lsoda": 30.0}
 
 
 @pytest.fixture(scope="module", params=BACKENDS)

@@ -24,9 +24,13 @@ from the accepted steps (degree-5 Lagrange through the neighbouring steps; on Ta
 differs from CVODE's own interpolant by < 0.6 (rtol |x| + atol) at mid-steps). ``t_eval``
 samples come from CVODE's own interpolation.
 
-Two drivers: with no ``progress``, ``t_eval`` or ``max_points`` and n <= FAST_PATH_MAX_N the
-whole run is one ``CVODE.solve`` call (no Python between steps); otherwise a step-by-step loop
-(``onestep``) that calls ``progress`` after every step and thins the samples as it goes.
+Three drivers: with no ``progress``, ``t_eval`` or ``max_points`` and n <= FAST_PATH_MAX_N the
+whole run is one call. For the dense solver on the models it covers (n <= COMPILED_MAX_N, all
+pairs; :func:`compiled_applies`) that call goes into compiled code, CVODE calling numba C
+callbacks (:mod:`uavland.backends.cvode_jit`: no Python at all per step, the same steps and
+bits); otherwise it is one ``CVODE.solve`` call (no Python between steps, but a Python call per
+RHS, Jacobian and root evaluation). Otherwise a step-by-step loop (``onestep``) calls
+``progress`` after every step and thins the samples as it goes.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from uavland.backends import cvode_jit
 from uavland.backends._record import Recorder
 from uavland.backends._steppoly import StepLagrange
 from uavland.backends.base import (
@@ -60,6 +65,8 @@ __all__ = [
     "TOL_SCALE",
     "FAST_PATH_MAX_N",
     "KRYLOV_MIN_N",
+    "COMPILED_MAX_N",
+    "compiled_applies",
 ]
 
 _ROOT_RETURN = 2  # CV_ROOT_RETURN
@@ -73,6 +80,10 @@ TOL_SCALE = 0.1
 
 # The one-call driver keeps every step in memory: (steps, 12 n) floats.
 FAST_PATH_MAX_N = 100
+
+# The compiled callbacks' root function checks every pair (as Kernels.bound() does up to 64
+# pairs; beyond, Kernels.event_gap's Verlet list and skip are cheaper than all pairs).
+COMPILED_MAX_N = 64
 
 # "cvode" switches from the dense direct solver to GMRES from this many pairs (n >= KRYLOV_MIN_N;
 # measured, n = 10: dense 38 ms vs Krylov 48 ms; n = 20: 90 vs 62 ms; "crossover" rows of
@@ -138,14 +149,32 @@ def integrate_cvode(
     max_points: int | None = None,
     progress: Callable[[float], None] | None = None,
     krylov_dim: int = 12,
+    compiled: bool | None = None,
 ):
     """Integrate with CVODE BDF (``linear``: "dense" or "krylov") on the compiled model.
 
+    compiled: run the one-call path with CVODE calling compiled callbacks
+    (:mod:`uavland.backends.cvode_jit`; the same steps and bits, no Python per step). None
+    (default): wherever it applies (:func:`compiled_applies`); False: always scikit-sundae's
+    Python callbacks; True: ValueError where it does not apply.
     Returns a :class:`~uavland.backends.base.RunOutput` (``solver`` "cvode-<linear>").
     """
     from sksundae.cvode import CVODE, CVODEPrecond
 
     x0 = np.ascontiguousarray(x0, dtype=float)
+    one_call = (
+        progress is None and t_eval is None and max_points is None and model.n <= FAST_PATH_MAX_N
+    )
+    fits = one_call and linear == "dense" and compiled_applies(model)
+    if compiled and not fits:
+        raise ValueError(
+            "compiled CVODE callbacks: only the one-call dense run (no progress, t_eval or "
+            f"max_points; n <= {COMPILED_MAX_N}; all pairs, no shaping, threads or "
+            "avoid_other_platforms) with scikit-sundae's SUNDIALS libraries found"
+        )
+    if fits and compiled is not False:
+        run = cvode_jit.run_one_call(model, x0, t_end, rtol * TOL_SCALE, atol * TOL_SCALE)
+        return _output(run, model, run["nfev"], run["njev"], "cvode-dense")
     calls = [0]  # every RHS evaluation, the Krylov difference quotients included
     model_rhs, model_jac, model_gap = model.bound()
 
@@ -164,7 +193,7 @@ def integrate_cvode(
         method="BDF",
         eventsfn=events,
         num_events=1,
-        max_num_steps=1_000_000,
+        max_num_steps=cvode_jit.MAX_NUM_STEPS,
     )
     store: dict = {"nje": 0}
     if linear == "dense":
@@ -196,15 +225,18 @@ def integrate_cvode(
         raise ValueError(f"linear: 'dense' or 'krylov', got {linear!r}")
 
     solver = CVODE(rhs, **options)
-    one_call = (
-        progress is None and t_eval is None and max_points is None and model.n <= FAST_PATH_MAX_N
-    )
     if one_call:
         run = _solve_in_one_call(solver, model, x0, t_end)
     else:
         save = SaveAt(t_eval=t_eval, max_points=max_points)
         run = _solve_step_by_step(solver, model, x0, t_end, save, progress)
     return _output(run, model, calls[0], store["nje"], f"cvode-{linear}")
+
+
+def compiled_applies(model: Kernels) -> bool:
+    """True if the compiled callbacks (:mod:`uavland.backends.cvode_jit`) run this model:
+    n <= COMPILED_MAX_N, the SUNDIALS libraries found, and a model they cover."""
+    return model.n <= COMPILED_MAX_N and cvode_jit.supported(model) and cvode_jit.available()
 
 
 def _solve_in_one_call(solver, model: Kernels, x0: np.ndarray, t_end: float) -> dict:

@@ -1,0 +1,156 @@
+"""CVODE with compiled callbacks (backends/cvode_jit.py) against scikit-sundae's Python ones.
+
+Both drive the same SUNDIALS CVODE with the same settings, and the callbacks run the same
+kernels, so every run must be the same to the bit: steps, counts, every recorded state, the
+contact. Also: the callbacks alone against the bound Python kernels, the scope (what falls
+back to scikit-sundae, and ``compiled=True`` refusing it), and ``simulate()`` using it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import numpy as np
+import pytest
+from conftest import COLLIDE, grid_scenario
+
+import uavland
+from uavland import scenarios
+from uavland.backends import cvode_jit
+from uavland.backends.cvode import compiled_applies, integrate_cvode
+from uavland.model.control import get_law
+from uavland.model.kernels import compiled_model, cvode_calls
+from uavland.model.kernels.pairs import _all_pairs
+from uavland.model.kernels.sampled import kernel_arguments
+
+if not cvode_jit.available():
+    if os.environ.get("CI") == "true":  # CI installs scikit-sundae's wheels: they must be found
+        raise RuntimeError("SUNDIALS libraries of scikit-sundae not found in CI")
+    pytest.skip("scikit-sundae's SUNDIALS shared libraries not found", allow_module_level=True)
+
+
+def both(scenario, law="exact", t_end=None):
+    model = compiled_model(scenario.params, get_law(law))
+    x0 = scenario.initial_state()
+    t_end = scenario.simulation.t_end if t_end is None else t_end
+    fast = integrate_cvode(x0, model, t_end, compiled=True)
+    slow = integrate_cvode(x0, model, t_end, compiled=False)
+    return fast, slow
+
+
+def assert_same(fast, slow):
+    assert (fast.steps, fast.nfev, fast.njev) == (slow.steps, slow.nfev, slow.njev)
+    assert fast.success == slow.success and fast.message == slow.message
+    np.testing.assert_array_equal(fast.t, slow.t)
+    np.testing.assert_array_equal(fast.y, slow.y)
+    assert fast.contact_time == slow.contact_time
+
+
+@pytest.mark.parametrize("law", ["exact", "paper", "relative"])
+def test_table1_bit_for_bit(paper, law):
+    fast, slow = both(paper, law)
+    assert fast.message == "reached t_end" and fast.steps > 1000
+    assert_same(fast, slow)
+
+
+def test_contact_bit_for_bit():
+    fast, slow = both(uavland.Scenario.from_yaml(COLLIDE))
+    assert fast.contact is not None and "uav" in fast.message
+    assert_same(fast, slow)
+
+
+def test_planar_and_more_pairs_bit_for_bit(paper):
+    planar = paper.model_copy(update={"platform_motion": "planar"})
+    assert_same(*both(planar, t_end=600.0))
+    assert_same(*both(grid_scenario(6, with_obstacles=True), t_end=100.0))
+
+
+def test_callbacks_equal_the_bound_kernels(paper):
+    """Each C callback, called through ctypes on N_Vector-shaped structs, gives the bits of
+    Kernels.bound()'s rhs, jacobian and event gap on states along a run."""
+    model = compiled_model(paper.params, get_law("exact"))
+    rhs, jac, gap = model.bound()
+    lib = cvode_jit._sundials()
+    nv_off, sm_off = lib.offsets
+    m = 12 * model.n
+    code, arrs, pairs, cut = kernel_arguments(model)
+    every = _all_pairs(model.n)
+    delta, jwork = np.ascontiguousarray(model.delta), np.zeros((m, m))
+    lists = (every, every, model._all_cross)
+    head, table = cvode_calls.model_table(
+        model.n, code, delta, arrs, pairs, cut, lists, jwork, False, lib.offsets
+    )
+
+    def struct(data, offset):  # an object whose content's field at offset points to data
+        content = np.zeros(4, dtype=np.int64)
+        content[offset // 8] = data.ctypes.data
+        return np.array([content.ctypes.data], dtype=np.int64), content
+
+    run = integrate_cvode(paper.initial_state(), model, 300.0)
+    for x in run.y[:: max(1, run.y.shape[0] // 25)]:
+        x = x.copy()
+        out, J, g = np.zeros(m), np.zeros((m, m)), np.zeros(1)
+        objects = [struct(x, nv_off), struct(out, nv_off), struct(J, sm_off)]  # kept alive
+        xs, os_, js = (obj for obj, _content in objects)
+        ud = head.ctypes.data
+        assert cvode_calls.RHS.ctypes(0.0, xs.ctypes.data, os_.ctypes.data, ud) == 0
+        assert cvode_calls.JACOBIAN.ctypes(0.0, xs.ctypes.data, 0, js.ctypes.data, ud, 0, 0, 0) == 0
+        assert cvode_calls.ROOT.ctypes(0.0, xs.ctypes.data, g.ctypes.data, ud) == 0
+        np.testing.assert_array_equal(out, rhs(x, np.zeros(m)))
+        np.testing.assert_array_equal(J.T, jac(x, np.zeros((m, m))))  # CVODE's is column-major
+        assert g[0] == gap(x)
+
+
+def test_struct_offsets_found():
+    """The data offsets read from the structs agree with SUNDIALS' own accessors (checked at
+    load; here once more on a fresh vector)."""
+    lib = cvode_jit._sundials()
+    ctx = ctypes.c_void_p()
+    assert lib.SUNContext_Create(0, ctypes.byref(ctx)) == 0
+    v = lib.N_VNew_Serial(7, ctx)
+    try:
+        content = cvode_calls.read_pointer(v, 0)
+        assert cvode_calls.read_pointer(content, lib.offsets[0]) == lib.N_VGetArrayPointer(v)
+    finally:
+        lib.N_VDestroy(v)
+        lib.SUNContext_Free(ctypes.byref(ctx))
+
+
+def test_scope_and_refusals(paper):
+    law = get_law("exact")
+    model = compiled_model(paper.params, law)
+    assert compiled_applies(model)
+    assert not compiled_applies(compiled_model(paper.params, law, interaction_radius=50.0))
+    avoiding = scenarios.overfly(avoid_other_platforms=True)
+    assert not compiled_applies(compiled_model(avoiding.params, law))
+    x0 = paper.initial_state()
+    with pytest.raises(ValueError, match="one-call dense run"):
+        integrate_cvode(x0, model, 10.0, compiled=True, max_points=50)
+    with pytest.raises(ValueError, match="one-call dense run"):
+        integrate_cvode(x0, model, 10.0, compiled=True, linear="krylov")
+
+
+def test_simulate_uses_it_and_table1_is_unchanged(paper):
+    r = uavland.simulate(paper)
+    assert r.stats.solver == "cvode" and r.stats.steps == 1937 and r.stats.nfev == 2142
+    np.testing.assert_allclose(
+        [p.landing_time for p in r.metrics.pairs], [1227.105024, 1508.046134], atol=1e-6
+    )
+
+
+def test_solver_failure_is_reported(paper):
+    """A CVODE failure flag ends the run with scikit-sundae's message for it, on both paths,
+    and nothing is printed (rtol 1e-17: too much accuracy requested at t = 0)."""
+    model = compiled_model(paper.params, get_law("exact"))
+    x0 = paper.initial_state()
+    fast, slow = (
+        integrate_cvode(x0, model, 100.0, rtol=1e-17, atol=1e-19, compiled=c) for c in (True, False)
+    )
+    assert not fast.success and fast.message == slow.message
+    assert fast.message == "solver failed at t = 0: " + (
+        "Could not satisfy demanded accuracy for an internal step."
+    )
+    np.testing.assert_array_equal(fast.y, slow.y)
+    r = uavland.simulate(paper, t_end=100.0, rtol=1e-17, atol=1e-19)
+    assert r.status is uavland.Status.SOLVER_FAILED and "demanded accuracy" in r.message
