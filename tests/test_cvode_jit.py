@@ -30,6 +30,10 @@ if not cvode_jit.available():
     pytest.skip("scikit-sundae's SUNDIALS shared libraries not found", allow_module_level=True)
 
 
+def with_motion(scenario, motion):
+    return uavland.Scenario.model_validate({**scenario.model_dump(), "platform_motion": motion})
+
+
 def both(scenario, law="exact", t_end=None):
     model = compiled_model(scenario.params, get_law(law))
     x0 = scenario.initial_state()
@@ -61,7 +65,8 @@ def test_contact_bit_for_bit():
 
 
 def test_planar_and_more_pairs_bit_for_bit(paper):
-    planar = paper.model_copy(update={"platform_motion": "planar"})
+    planar = with_motion(paper, "planar")
+    assert planar.params.planar
     assert_same(*both(planar, t_end=600.0))
     assert_same(*both(grid_scenario(6, with_obstacles=True), t_end=100.0))
 
@@ -154,3 +159,70 @@ def test_solver_failure_is_reported(paper):
     np.testing.assert_array_equal(fast.y, slow.y)
     r = uavland.simulate(paper, t_end=100.0, rtol=1e-17, atol=1e-19)
     assert r.status is uavland.Status.SOLVER_FAILED and "demanded accuracy" in r.message
+
+
+def lagrange_reference(t, y, degree, tq):
+    """StepLagrange's polynomial written with numpy (nodes, weights, a dot product)."""
+    k = int(np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2))
+    lo = int(np.clip(k - (degree - 1) // 2, 0, t.size - 1 - degree))
+    nodes = t[lo : lo + degree + 1]
+    if np.any(nodes == tq):
+        return y[lo + int(np.argmax(nodes == tq))]
+    w = [np.prod([(tq - b) / (a - b) for b in nodes if b != a]) for a in nodes]
+    return np.asarray(w) @ y[lo : lo + degree + 1]
+
+
+def test_compiled_step_lagrange_equals_numpy(table1_exact):
+    """The dense output of CVODE's steps (compiled) against the numpy polynomial: equal to
+    rounding (1e-14 of each component's range) between steps, in the first and last, and exact
+    at the steps."""
+    from uavland.backends._steppoly import StepLagrange
+
+    t, y = table1_exact.t, table1_exact.y
+    dense = StepLagrange(t, y)
+    scale = np.abs(y).max(axis=0)
+    rng = np.random.default_rng(3)
+    for tq in np.concatenate([rng.uniform(0.0, t[-1], 300), [0.5 * t[1], t[-1] - 1e-3]]):
+        error = np.abs(dense(tq) - lagrange_reference(t, y, 5, tq))
+        assert np.all(error <= 1e-14 * scale), (tq, float(np.max(error / scale)))
+    for k in (0, 1, 7, t.size - 1):
+        np.testing.assert_array_equal(dense(t[k]), y[k])
+    assert dense(np.array([10.0, 20.0])).shape == (y.shape[1], 2)
+
+
+def assert_same_acceleration(got, expected):
+    """Equal to rounding: 1e-12 relative plus 1e-10 m/s^2 (the pair sums of the kernels'
+    specialisations may be reassociated differently, fastmath reassoc, and a command is a
+    difference of terms up to delta |v| ~ 1e3 m/s^2 at t = 0; measured: <= 6e-14 m/s^2)."""
+    assert np.all(np.abs(got - expected) <= 1e-12 * np.abs(expected) + 1e-10)
+
+
+@pytest.mark.parametrize(
+    "law, motion",  # planar with the relative law is refused (platform_motion.py)
+    [
+        ("exact", "free"),
+        ("paper", "free"),
+        ("relative", "free"),
+        ("exact", "planar"),
+        ("paper", "planar"),
+    ],
+)
+def test_diagnostics_accelerations_equal_law_rows(paper, law, motion):
+    """The commanded accelerations that come with the compiled diagnostics (what simulate()
+    stores) are law_rows' (feasibility.commanded_acceleration) to rounding, with the held z
+    command of planar platforms exactly zero."""
+    from uavland.feasibility import commanded_acceleration
+    from uavland.metrics import evaluate_trajectory
+
+    sc = with_motion(paper, motion)
+    assert sc.params.planar == (motion == "planar")
+    control = get_law(law)
+    model = compiled_model(sc.params, control)
+    run = integrate_cvode(sc.initial_state(), model, 300.0)
+    diag = evaluate_trajectory(run.y, sc.params, control, model=model)
+    expected = commanded_acceleration(run.y, sc.params, control, model=model)
+    assert_same_acceleration(diag.accel, expected)
+    if motion == "planar":
+        assert np.all(diag.accel[:, 2:, 2] == 0.0)
+    r = uavland.simulate(sc, law=law, t_end=300.0)
+    assert_same_acceleration(r.accel, commanded_acceleration(r.y, sc.params, control))

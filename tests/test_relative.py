@@ -129,7 +129,7 @@ def test_relative_kernels_match_numpy(case):
     for key in ref:
         assert abs(got[key] - ref[key]) <= ROUNDING * scale, key
     assert abs(k.lyapunov(x) - LAW.lyapunov(x, p)) <= ROUNDING * scale
-    parts, rate, diss, _ = k.diagnostics(x[None, :])
+    parts, rate, diss, _, _ = k.diagnostics(x[None, :])
     assert abs(parts.sum() - LAW.lyapunov(x, p)) <= ROUNDING * scale
     assert abs(rate[0] - LAW.lyapunov_rate(x, p)) <= ROUNDING * scale
     assert abs(diss[0] - LAW.dissipation(x, p)) <= ROUNDING * abs(diss[0])
@@ -171,7 +171,7 @@ def test_relative_cut_kernels():
     for col in range(0, x.size, 5):
         fd, bound = fd_derivative(lambda z: k.rhs(z.copy()), x, col, 1.0)
         assert np.all(np.abs(J[:, col] - fd) <= bound), col
-    _, rate, diss, _ = k.diagnostics(x[None, :])
+    _, rate, diss, _, _ = k.diagnostics(x[None, :])
     assert abs(rate[0] - diss[0]) <= 1e-12 * (abs(diss[0]) + np.sum(np.abs(k.force(x))))
     threaded = Kernels(sc.params, "relative", interaction_radius=45.0, threaded=True)
     f_scale = np.max(np.abs(k.force(x)))

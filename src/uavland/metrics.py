@@ -74,6 +74,9 @@ class TrajectoryDiagnostics(NamedTuple):
     # (for "relative": -sum(delta_v w^2) - sum(delta_p (u - w)^2))
     breakdown: dict[str, np.ndarray]  # part of L -> (T,)
     clearance: dict[str, np.ndarray]  # kind -> (T,) smallest gap (m), NaN if nothing to measure
+    # (T, 2 n, 3) the law's commanded acceleration, m/s^2, when the compiled diagnostics give
+    # it (feasibility.commanded_acceleration's values, bit for bit); else None
+    accel: np.ndarray | None = None
 
 
 def evaluate_trajectory(
@@ -131,11 +134,11 @@ def compiled_diagnostics(y: np.ndarray, model: Kernels) -> TrajectoryDiagnostics
     the radius (NaN if none).
     """
     y = np.ascontiguousarray(np.atleast_2d(y), dtype=float)
-    parts, rate, diss, gaps = model.diagnostics(y)
+    parts, rate, diss, gaps, accel = model.diagnostics(y)
     gaps = np.where(np.isfinite(gaps), gaps, np.nan)
     breakdown = {key: parts[:, k].copy() for k, key in enumerate(pt.BREAKDOWN_KEYS)}
     clearance = {kind: gaps[:, k].copy() for k, kind in enumerate(CLEARANCE_KINDS)}
-    return TrajectoryDiagnostics(parts.sum(axis=1), rate, diss, breakdown, clearance)
+    return TrajectoryDiagnostics(parts.sum(axis=1), rate, diss, breakdown, clearance, accel)
 
 
 def landing_point(platform_pos: np.ndarray, params: Params) -> np.ndarray:

@@ -214,9 +214,7 @@ def simulate(
         model=model,
         pairing=pairing,
         sample_summary=None if sampled is None else sampled.summary,
-        accel=commanded_acceleration(out.y, params, control, interaction_radius, model=model)
-        if sampled is None
-        else sampled.accel,
+        accel=_commanded(out.y, params, control, interaction_radius, model, diag, sampled),
     )
     status, message = _outcome(out, draft)
     if sampled is not None:
@@ -228,6 +226,16 @@ def simulate(
     if throw:
         result.raise_for_status()
     return result
+
+
+def _commanded(y, params, control, interaction_radius, model, diag, sampled) -> np.ndarray:
+    """The commanded accelerations (T, 2 n, 3) of the run: the sampled loop's, else those the
+    compiled diagnostics computed with L (the same bits), else computed here."""
+    if sampled is not None:
+        return sampled.accel
+    if diag.accel is not None:
+        return diag.accel
+    return commanded_acceleration(y, params, control, interaction_radius, model=model)
 
 
 def _outcome(out: RunOutput, draft: Result) -> tuple[Status, str]:

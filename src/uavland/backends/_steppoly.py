@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavland.model.kernels.steppoly import lagrange_at
+
 __all__ = ["StepLagrange"]
 
 
@@ -16,29 +18,18 @@ class StepLagrange:
     derivative data: the RHS of the stiff components is a difference of large terms, and a
     Hermite interpolant built on it amplifies their rounding by delta * h.
     ``__call__(t)``: scalar t -> (m,), array t (k,) -> (m, k), like scipy's OdeSolution.
+    Evaluated in compiled code (:func:`uavland.model.kernels.steppoly.lagrange_at`).
     """
 
     def __init__(self, t: np.ndarray, y: np.ndarray, degree: int = 5):
         self.t = np.asarray(t, dtype=float)
-        self.y = y
+        self.y = np.ascontiguousarray(y, dtype=float)
         self.degree = min(degree, self.t.size - 1)
 
     def _one(self, tq: float) -> np.ndarray:
-        t = self.t
-        if t.size == 1:
-            return self.y[0].copy()
-        k = int(np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2))
-        lo = int(np.clip(k - (self.degree - 1) // 2, 0, t.size - 1 - self.degree))
-        nodes = t[lo : lo + self.degree + 1]
-        diff = tq - nodes
-        exact = np.nonzero(diff == 0.0)[0]
-        if exact.size:
-            return self.y[lo + exact[0]].copy()
-        w = np.array(
-            [np.prod([(tq - nodes[m]) / (nodes[j] - nodes[m]) for m in range(nodes.size) if m != j])
-             for j in range(nodes.size)]
-        )  # fmt: skip
-        return w @ self.y[lo : lo + nodes.size]
+        out = np.empty(self.y.shape[1])
+        lagrange_at(self.t, self.y, self.degree, tq, out)
+        return out
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)

@@ -448,19 +448,27 @@ class Kernels:
         return rp, rv, eta, oc, ro
 
     def diagnostics(self, Y: np.ndarray):
-        """(parts (T, 9), rate (T,), dissipation (T,), gaps (T, 8)) for states Y (T, 12 n)."""
+        """(parts (T, 9), rate (T,), dissipation (T,), gaps (T, 8), commanded accelerations
+        (T, 2 n, 3) or None) for states Y (T, 12 n). The accelerations are those of
+        :func:`uavland.feasibility.commanded_acceleration` (bit for bit) where that takes
+        sampled.law_rows: all pairs, not threaded; else None."""
         Y = np.ascontiguousarray(Y, dtype=float)
         if self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
-            return _diagnostics(*head, self._all, self.cut, self._all_cross)
+            *out, accel = _diagnostics(*head, self._all, self.cut, self._all_cross)
+            if self.threaded:
+                return (*out, None)
+            if self.planar:
+                accel[:, self.n :, 2] = 0.0  # the held z command (law_rows' held)
+            return (*out, accel)
         out = [[], [], [], []]
         for x in Y:
             pr = self.pairs(x)
             head = (x[None, :], self.n, self.code, self.delta, *self._args)
             r = _diagnostics(*head, pr, self.cut, self.cross(x))
-            for lst, v in zip(out, r, strict=True):
+            for lst, v in zip(out, r[:4], strict=True):
                 lst.append(v)
-        return tuple(np.concatenate(v) for v in out)
+        return (*(np.concatenate(v) for v in out), None)
 
 
 def compiled_model(params: Params, law, interaction_radius: float | None = None) -> Kernels | None:

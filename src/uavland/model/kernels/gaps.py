@@ -187,13 +187,16 @@ def _relative_rate(x, n, delta, g):
 
 @_jit
 def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut, cr):
-    """Per sample: L parts (T, 9), dL/dt (T,), -sum(delta v^2) (T,), smallest gaps (T, 8);
-    cr: the (UAV i, platform j != i) pairs to check (see _gaps_arg)."""
+    """Per sample: L parts (T, 9), dL/dt (T,), -sum(delta v^2) (T,), smallest gaps (T, 8) and
+    the law's commanded acceleration -(delta v + f) (T, 2 n, 3; rows as sampled.law_rows, with
+    the same arithmetic as the RHS; no platform_motion hold); cr: the (UAV i, platform j != i)
+    pairs to check (see _gaps_arg)."""
     T = Y.shape[0]
     parts = np.empty((T, 9))
     rate = np.empty(T)
     diss = np.empty(T)
     gaps = np.empty((T, 8))
+    accel = np.empty((T, 2 * n, 3))
     for k in range(T):
         x = Y[k]
         grad, pk = _force(x, n, 0, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut)
@@ -206,6 +209,7 @@ def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze,
             rate[k], diss[k] = _relative_rate(x, n, delta, grad)
             parts[k] = pk
             gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr[UAV], pr[PLATFORM], cr)
+            _relative_accel(x, n, delta, grad, accel[k])
             continue
         parts[k] = pk
         r = 0.0
@@ -215,9 +219,24 @@ def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze,
             for a in range(3):
                 v = x[base + a]
                 acc = -(delta[bi, a] * v + f[bi, a])
+                accel[k, bi, a] = acc
                 r += grad[bi, a] * v + v * acc
                 s -= delta[bi, a] * v * v
         rate[k] = r
         diss[k] = s
         gaps[k] = _gaps(x, n, rp, rv, eta, oc, ro, pr[UAV], pr[PLATFORM], cr)
-    return parts, rate, diss, gaps
+    return parts, rate, diss, gaps, accel
+
+
+@_inline
+def _relative_accel(x, n, delta, g, out):
+    """The relative law's commanded accelerations (2 n, 3) from the exact gradient g, with
+    the arithmetic of forces._rhs_row_relative."""
+    for i in range(n):
+        b = 12 * i
+        for a in range(3):
+            u = x[b + 3 + a]
+            w = x[b + 9 + a]
+            sigma_v = -(delta[n + i, a] * w + g[n + i, a] + g[i, a])
+            out[i, a] = sigma_v - delta[i, a] * (u - w) - g[i, a]
+            out[n + i, a] = sigma_v
