@@ -22,7 +22,7 @@ def test_results_equal_simulates_in_input_order(three):
     many = uavland.simulate_many(three, workers=0, t_end=60.0, max_points=None)
     assert [r.scenario.name for r in many] == [s.name for s in three]
     for scenario, got in zip(three, many, strict=True):
-        one = uavland.simulate(scenario, t_end=60.0, solver="radau-jit")
+        one = uavland.simulate(scenario, t_end=60.0)  # the default solver of both
         assert got.status is one.status and got.message == one.message
         np.testing.assert_array_equal(got.t, one.t)
         np.testing.assert_array_equal(got.y, one.y)

@@ -4,9 +4,10 @@ The runs are split into chunks (about four per worker) and each chunk is simulat
 call in a worker process (``concurrent.futures.ProcessPoolExecutor``, spawned; ``workers=0``
 runs them in this process), so a run costs no task of its own; a pool costs about a second
 to start (each worker imports uavland and loads the numba cache). Inside a worker every run is
-:func:`uavland.simulate` with the same options and the compiled back-end ``solver`` (default
-``"radau-jit"``: the whole step loop is compiled, see :mod:`uavland.backends.radau_jit`), and
-numba's thread pool is held at one thread: every ``simulate`` builds its compiled model
+:func:`uavland.simulate` with the same options and the back-end ``solver`` (default ``"cvode"``,
+simulate's own: on small scenarios CVODE calls compiled callbacks and a run makes no Python
+call per step, see :mod:`uavland.backends.cvode_jit`; ``"radau-jit"`` is the compiled Radau),
+and numba's thread pool is held at one thread: every ``simulate`` builds its compiled model
 (``Kernels``), whose gain gathering is a parallel (``prange``) kernel, and on a machine whose
 cores are all busy with workers its threads only wait for each other (measured on Table I,
 2 cores, load ~8: 36 ms a model with numba's 2 threads, 0.012 ms with one).
@@ -38,7 +39,7 @@ from uavland.scenario import Scenario
 
 __all__ = ["simulate_many", "light_result", "single_threaded_numba", "DEFAULT_SOLVER"]
 
-DEFAULT_SOLVER = "radau-jit"
+DEFAULT_SOLVER = "cvode"
 
 
 @contextlib.contextmanager
@@ -106,7 +107,7 @@ def simulate_many(
     scenarios: any sequence of :class:`~uavland.scenario.Scenario`; options: those of
     :func:`uavland.simulate` (t_end, law, rtol, atol, landing, interaction_radius ...; not
     ``progress``, ``t_eval`` or ``throw``), the same for every run. solver: the back-end
-    (default ``"radau-jit"``; ``"cvode"`` is simulate's default). workers: processes (default
+    (default ``"cvode"``, simulate's default, so each run is the Result simulate gives). workers: processes (default
     ``os.cpu_count()``; 0 runs everything in this process); chunk_size: runs per call into a
     worker (default: about four chunks per worker). max_points: the light Results of the
     module docstring (None: full Results). A failed run is a Result with its status, as from
