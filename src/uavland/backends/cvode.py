@@ -173,8 +173,10 @@ def integrate_cvode(
             "avoid_other_platforms) with scikit-sundae's SUNDIALS libraries found"
         )
     if fits and compiled is not False:
-        run = cvode_jit.run_one_call(model, x0, t_end, rtol * TOL_SCALE, atol * TOL_SCALE)
-        return _output(run, model, run["nfev"], run["njev"], "cvode-dense")
+        cr = cvode_jit.run_one_call(model, x0, t_end, rtol * TOL_SCALE, atol * TOL_SCALE)
+        failure = "" if cr.flag >= 0 else cvode_jit.flag_message(cr.flag)
+        run = _one_call_run(cr.t, cr.y, failure, cr.flag == cvode_jit.CV_ROOT_RETURN)
+        return _output(run, model, cr.nfev, cr.njev, "cvode-dense")
     calls = [0]  # every RHS evaluation, the Krylov difference quotients included
     model_rhs, model_jac, model_gap = model.bound()
 
@@ -243,9 +245,16 @@ def _solve_in_one_call(solver, model: Kernels, x0: np.ndarray, t_end: float) -> 
     sol = solver.solve(np.array([0.0, t_end]), x0)
     t = np.atleast_1d(np.asarray(sol.t, dtype=float))
     y = np.asarray(sol.y, dtype=float).reshape(t.size, -1)
-    run = {"t": t, "y": y, "steps_t": t, "steps_y": y, "success": bool(sol.success)}
-    run["message"] = "" if sol.success else f"solver failed at t = {t[-1]:.6g}: {sol.message}"
-    run["hit"] = sol.success and sol.t_events is not None and len(sol.t_events) > 0
+    hit = sol.success and sol.t_events is not None and len(sol.t_events) > 0
+    return _one_call_run(t, y, "" if sol.success else sol.message, hit)
+
+
+def _one_call_run(t: np.ndarray, y: np.ndarray, failure: str, hit: bool) -> dict:
+    """The run dict of a one-call solve: every step (t (S,), y (S, m)); failure: CVODE's
+    message if it failed ("" if not); hit: stopped at a root. A non-finite state cuts the run
+    before it, as a failure."""
+    run = {"t": t, "y": y, "steps_t": t, "steps_y": y, "success": not failure, "hit": hit}
+    run["message"] = f"solver failed at t = {t[-1]:.6g}: {failure}" if failure else ""
     bad = ~np.all(np.isfinite(y), axis=1)
     if bad.any():
         k = int(np.argmax(bad))

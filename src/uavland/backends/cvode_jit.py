@@ -23,10 +23,19 @@ from __future__ import annotations
 import ctypes
 import functools
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["available", "supported", "run_one_call", "library_folder"]
+__all__ = [
+    "available",
+    "supported",
+    "run_one_call",
+    "library_folder",
+    "flag_message",
+    "CompiledRun",
+    "CV_ROOT_RETURN",
+]
 
 CV_BDF = 2
 MAX_NUM_STEPS = 1_000_000  # CVodeSetMaxNumSteps, on both paths (backends/cvode.py)
@@ -163,7 +172,7 @@ def supported(model) -> bool:
     )
 
 
-def _flag_message(flag: int) -> str:
+def flag_message(flag: int) -> str:
     """scikit-sundae's message for a CVODE return flag (the same text on both paths)."""
     try:
         from sksundae._cy_cvode import CVMESSAGES
@@ -173,9 +182,20 @@ def _flag_message(flag: int) -> str:
         return _sundials().CVodeGetReturnFlagName(flag).decode()
 
 
-def run_one_call(model, x0: np.ndarray, t_end: float, rtol: float, atol: float) -> dict:
-    """One CVODE run to t_end with the compiled callbacks; the dict of
-    ``cvode._solve_in_one_call`` plus "nfev" and "njev". rtol, atol: as CVODE takes them
+class CompiledRun(NamedTuple):
+    """What :func:`run_one_call` returns: CVODE's last flag (1 stop time reached, 2 root
+    found, < 0 a failure: :func:`flag_message`), every recorded step's time (S,) and state
+    (S, m) (row 0 the initial state, the last the root or failure point), and the counts."""
+
+    flag: int
+    t: np.ndarray
+    y: np.ndarray
+    nfev: int
+    njev: int
+
+
+def run_one_call(model, x0: np.ndarray, t_end: float, rtol: float, atol: float) -> CompiledRun:
+    """One CVODE run to t_end with the compiled callbacks. rtol, atol: as CVODE takes them
     (already scaled by TOL_SCALE)."""
     from uavland.model.kernels import cvode_calls
     from uavland.model.kernels.pairs import _all_pairs
@@ -237,15 +257,4 @@ def run_one_call(model, x0: np.ndarray, t_end: float, rtol: float, atol: float) 
             lib.N_VDestroy(yy)
         if ctx.value:
             lib.SUNContext_Free(ctypes.byref(ctx))
-    success = flag >= 0
-    run = {"t": t, "y": y, "steps_t": t, "steps_y": y, "success": success}
-    run["message"] = "" if success else f"solver failed at t = {t[-1]:.6g}: {_flag_message(flag)}"
-    run["hit"] = flag == CV_ROOT_RETURN
-    bad = ~np.all(np.isfinite(y), axis=1)
-    if bad.any():
-        k = int(np.argmax(bad))
-        run.update(t=t[:k], y=y[:k], steps_t=t[:k], steps_y=y[:k], success=False, hit=False)
-        run["message"] = f"non-finite state at t = {t[k]:.6g}"
-    run["steps"] = max(run["t"].size - 1, 0)
-    run["nfev"], run["njev"] = int(nfev.value), int(njev.value)
-    return run
+    return CompiledRun(flag, t, y, int(nfev.value), int(njev.value))
