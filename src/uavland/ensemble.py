@@ -110,9 +110,9 @@ def simulate_many(
     (default ``"cvode"``, simulate's default, so each run is the Result simulate gives).
     workers: processes (default ``os.cpu_count()``; 0 runs everything in this process);
     chunk_size: runs per call into a worker (default: about four chunks per worker).
-    max_points: the light Results of the module docstring (None: full Results). A failed run is a Result with its status, as from
-    simulate; an option simulate does not take is a TypeError here, a bad value the
-    ValueError simulate raises (from the worker).
+    max_points: the light Results of the module docstring (None: full Results). A failed run
+    is a Result with its status, as from simulate; an option simulate does not take is a
+    TypeError here, a bad value the ValueError simulate raises (from the worker).
     """
     for name in ("progress", "t_eval", "throw"):
         if name in options:
