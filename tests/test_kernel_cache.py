@@ -83,3 +83,32 @@ def test_the_kernels_cache_is_keyed_by_every_kernel_file():
 
     # where numba keeps the RHS kernel's cache: under the keyed folder
     assert forces._rhs_into._cache._cache_path.startswith(_jit.CACHE_DIR)
+
+
+def test_every_kernel_is_cached_under_the_keyed_folder():
+    """Every cache=True kernel of every file here, also those imported only on first use
+    (radau, cvode_calls' C callbacks), keeps its cache under the keyed folder: a kernel cached
+    elsewhere would be keyed by its own file only and could go stale (the test above)."""
+    import importlib
+
+    import numba
+    from numba.core.ccallback import CFunc
+    from numba.core.registry import CPUDispatcher
+
+    outside, checked = [], set()
+    for path in sorted(_jit.HERE.glob("*.py")):
+        if path.stem.startswith("__"):
+            continue
+        module = importlib.import_module(f"uavland.model.kernels.{path.stem}")
+        for name, obj in vars(module).items():
+            if isinstance(obj, CPUDispatcher | CFunc):
+                cache = getattr(obj, "_cache", None)
+                path_ = getattr(cache, "_cache_path", None)
+                if path_ is None:
+                    continue
+                checked.add(f"{path.stem}.{name}")
+                if not path_.startswith(_jit.CACHE_DIR):
+                    outside.append(f"{path.stem}.{name}: {path_}")
+    assert not outside, "cached outside the keyed folder:\n" + "\n".join(outside)
+    assert {"radau.radau_run", "cvode_calls.RHS", "steppoly.lagrange_at"} <= checked
+    assert numba.config.CACHE_DIR == _jit._previous_cache_dir  # numba's own setting is back

@@ -8,7 +8,9 @@ thread), ``threaded`` (the RHS on numba threads), ``jacobian`` (dense and block 
 ``shaping`` (the attraction shaping's owner prologue and Jacobian share, uavland.shaping),
 ``sampled`` (the sampled-data loop of uavland.sampled), ``planar`` (the held platform z
 rows of ``platform_motion: planar``), ``radau`` and ``radau_linalg`` (the compiled Radau
-IIA 5 loop of the ``radau-jit`` back-end) and ``facade`` (:class:`Kernels`,
+IIA 5 loop of the ``radau-jit`` back-end), ``cvode_calls`` (CVODE's callbacks as C functions
+and its compiled step loop: the ``cvode`` back-end's compiled path; imported on first use),
+``steppoly`` (the dense output of CVODE's steps) and ``facade`` (:class:`Kernels`,
 the one object the rest of uavland calls).
 
 These compute exactly what :mod:`uavland.model.potentials`, :mod:`uavland.model.control` and
@@ -41,7 +43,9 @@ platform i -> n + i.
 from __future__ import annotations
 
 from uavland.model.kernels import _jit
-from uavland.model.kernels import sampled as sampled  # defined under the keyed cache too
+from uavland.model.kernels import radau as radau  # defined under the keyed cache too
+from uavland.model.kernels import sampled as sampled
+from uavland.model.kernels import steppoly as steppoly
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.facade import (
     EVENT_GAP_CAP,

@@ -17,7 +17,14 @@ from pathlib import Path
 
 import numba as nb
 
-__all__ = ["SOURCE_KEY", "CACHE_DIR", "keyed_cache_dir", "source_key", "restore_cache_dir"]
+__all__ = [
+    "SOURCE_KEY",
+    "CACHE_DIR",
+    "keyed_cache_dir",
+    "source_key",
+    "restore_cache_dir",
+    "use_keyed_cache",
+]
 
 HERE = Path(__file__).resolve().parent
 
@@ -47,6 +54,13 @@ nb.config.CACHE_DIR = CACHE_DIR  # read by numba when each cache=True function i
 def restore_cache_dir() -> None:
     """Give numba back the cache setting it had (other code's caches stay where they were)."""
     nb.config.CACHE_DIR = _previous_cache_dir
+
+
+def use_keyed_cache() -> None:
+    """Point numba at the keyed folder again: for a kernel module imported only when first
+    needed (after ``model/kernels/__init__`` restored numba's setting), before its kernels
+    are defined; it calls :func:`restore_cache_dir` after them."""
+    nb.config.CACHE_DIR = CACHE_DIR
 
 
 # error_model="numpy": 1 / 0 gives inf (as numpy) instead of raising, e.g. at a contact.

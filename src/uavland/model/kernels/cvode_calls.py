@@ -30,6 +30,7 @@ from numba import carray, cfunc, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from uavland.model.kernels import _jit as jit_setup
 from uavland.model.kernels._jit import _inline, _jit
 from uavland.model.kernels.forces import _rhs_into
 from uavland.model.kernels.gaps import _min_gap
@@ -45,6 +46,10 @@ __all__ = [
     "ROOT",
     "CV_ONE_STEP",
 ]
+
+# imported on first use, after model/kernels/__init__ gave numba its own cache setting back:
+# these cfuncs (compiled at import) must be cached under the keyed folder too (_jit.py)
+jit_setup.use_keyed_cache()
 
 CV_ONE_STEP = 2  # CVode's itask: return after each internal step
 EVENT_GAP_CAP = 1.0  # facade.EVENT_GAP_CAP (written out: the kernel cache key reads this file)
@@ -307,3 +312,6 @@ def cvode_steps(cvode, mem, yy, y_data, m, t_end):
         k += 1
         if flag != 0:
             return flag, ts[:k].copy(), ys[:k].copy()
+
+
+jit_setup.restore_cache_dir()
