@@ -328,7 +328,9 @@ def test_signal_inside_the_run_leaves_no_folder(tmp_path, warm_kernels, sig):
 
     Synchronised on an event, not a delay: the progress bar (stderr on a pty) is drawn from
     simulate()'s progress callback, so once it shows a simulated time of 1 s or more the
-    process is inside the integration (of 2200 s, seconds of work left).
+    process is inside the integration (of 2200 s, seconds of work left). ``--dt 0.05``
+    (44,000 stored samples) keeps the run on the step-by-step path: plain, ring-8 now takes
+    0.2 s in compiled code, over before a signal can be sent.
     """
     import pty
     import re
@@ -336,7 +338,8 @@ def test_signal_inside_the_run_leaves_no_folder(tmp_path, warm_kernels, sig):
     out = tmp_path / "r"
     master, slave = pty.openpty()
     proc = subprocess.Popen(
-        [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--out", str(out), *FAST],
+        [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--dt", "0.05"]
+        + ["--out", str(out), *FAST],
         stdout=subprocess.PIPE,
         stderr=slave,
         text=True,
@@ -386,7 +389,8 @@ def test_progress_bar_on_a_terminal(tmp_path, warm_kernels):
     out = tmp_path / "r"
     master, slave = pty.openpty()
     proc = subprocess.Popen(
-        [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--out", str(out), *FAST],
+        [*UAVLAND, "run", "ring-8", "--rtol", "1e-12", "--atol", "1e-13", "--dt", "0.05"]
+        + ["--out", str(out), *FAST],
         stdout=subprocess.PIPE,
         stderr=slave,
         # The bar appears only after ~1 s; this run may be faster than that, so no delay.

@@ -130,9 +130,9 @@ def test_scope_and_refusals(paper):
     avoiding = scenarios.overfly(avoid_other_platforms=True)
     assert not compiled_applies(compiled_model(avoiding.params, law))
     x0 = paper.initial_state()
-    with pytest.raises(ValueError, match="one-call dense run"):
+    with pytest.raises(ValueError, match="keeps every step"):
         integrate_cvode(x0, model, 10.0, compiled=True, max_points=50)
-    with pytest.raises(ValueError, match="one-call dense run"):
+    with pytest.raises(ValueError, match="keeps every step"):
         integrate_cvode(x0, model, 10.0, compiled=True, linear="krylov")
 
 
@@ -226,3 +226,16 @@ def test_diagnostics_accelerations_equal_law_rows(paper, law, motion):
         assert np.all(diag.accel[:, 2:, 2] == 0.0)
     r = uavland.simulate(sc, law=law, t_end=300.0)
     assert_same_acceleration(r.accel, commanded_acceleration(r.y, sc.params, control))
+
+
+def test_progress_runs_compiled_in_chunks_with_the_same_bits(paper):
+    """With progress the compiled loop returns every PROGRESS_CHUNK steps: progress sees every
+    step's time once, in order, and the run is the one without progress, bit for bit."""
+    model = compiled_model(paper.params, get_law("exact"))
+    x0 = paper.initial_state()
+    seen = []
+    with_progress = integrate_cvode(x0, model, 2200.0, compiled=True, progress=seen.append)
+    plain = integrate_cvode(x0, model, 2200.0, compiled=True)
+    assert_same(with_progress, plain)
+    assert seen == plain.t[1:].tolist()
+    assert plain.steps > 10 * cvode_jit.PROGRESS_CHUNK

@@ -24,13 +24,14 @@ from the accepted steps (degree-5 Lagrange through the neighbouring steps; on Ta
 differs from CVODE's own interpolant by < 0.6 (rtol |x| + atol) at mid-steps). ``t_eval``
 samples come from CVODE's own interpolation.
 
-Three drivers: with no ``progress``, ``t_eval`` or ``max_points`` and n <= FAST_PATH_MAX_N the
-whole run is one call. For the dense solver on the models it covers (n <= COMPILED_MAX_N, all
-pairs; :func:`compiled_applies`) that call goes into compiled code, CVODE calling numba C
-callbacks (:mod:`uavland.backends.cvode_jit`: no Python at all per step, the same steps and
-bits); otherwise it is one ``CVODE.solve`` call (no Python between steps, but a Python call per
-RHS, Jacobian and root evaluation). Otherwise a step-by-step loop (``onestep``) calls
-``progress`` after every step and thins the samples as it goes.
+Three drivers. For the dense solver on the models it covers (n <= COMPILED_MAX_N, all pairs;
+:func:`compiled_applies`), with no ``t_eval`` or ``max_points``, the run goes into compiled
+code, CVODE calling numba C callbacks (:mod:`uavland.backends.cvode_jit`: no Python at all
+per step, the same steps and bits; with ``progress`` it returns to Python every 64 steps to
+report them). Otherwise, with no ``progress``, ``t_eval`` or ``max_points`` and n <=
+FAST_PATH_MAX_N, the whole run is one ``CVODE.solve`` call (no Python between steps, but a
+Python call per RHS, Jacobian and root evaluation); otherwise a step-by-step loop
+(``onestep``) calls ``progress`` after every step and thins the samples as it goes.
 """
 
 from __future__ import annotations
@@ -162,18 +163,18 @@ def integrate_cvode(
     from sksundae.cvode import CVODE, CVODEPrecond
 
     x0 = np.ascontiguousarray(x0, dtype=float)
-    one_call = (
-        progress is None and t_eval is None and max_points is None and model.n <= FAST_PATH_MAX_N
-    )
-    fits = one_call and linear == "dense" and compiled_applies(model)
+    every_step = t_eval is None and max_points is None
+    one_call = progress is None and every_step and model.n <= FAST_PATH_MAX_N
+    fits = every_step and linear == "dense" and compiled_applies(model)
     if compiled and not fits:
         raise ValueError(
-            "compiled CVODE callbacks: only the one-call dense run (no progress, t_eval or "
-            f"max_points; n <= {COMPILED_MAX_N}; all pairs, no shaping, threads or "
+            "compiled CVODE callbacks: only the dense run that keeps every step (no t_eval "
+            f"or max_points; n <= {COMPILED_MAX_N}; all pairs, no shaping, threads or "
             "avoid_other_platforms) with scikit-sundae's SUNDIALS libraries found"
         )
     if fits and compiled is not False:
-        cr = cvode_jit.run_one_call(model, x0, t_end, rtol * TOL_SCALE, atol * TOL_SCALE)
+        scale = TOL_SCALE
+        cr = cvode_jit.run_one_call(model, x0, t_end, rtol * scale, atol * scale, progress)
         failure = "" if cr.flag >= 0 else cvode_jit.flag_message(cr.flag)
         run = _one_call_run(cr.t, cr.y, failure, cr.flag == cvode_jit.CV_ROOT_RETURN)
         return _output(run, model, cr.nfev, cr.njev, "cvode-dense")

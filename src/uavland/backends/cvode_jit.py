@@ -38,6 +38,8 @@ __all__ = [
 ]
 
 CV_BDF = 2
+PROGRESS_CHUNK = 64  # steps per compiled call when progress is reported (as radau-jit)
+_ALL_STEPS = 2**62
 MAX_NUM_STEPS = 1_000_000  # CVodeSetMaxNumSteps, on both paths (backends/cvode.py)
 CV_TSTOP_RETURN, CV_ROOT_RETURN = 1, 2
 _LIBS = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "cvode")
@@ -194,9 +196,12 @@ class CompiledRun(NamedTuple):
     njev: int
 
 
-def run_one_call(model, x0: np.ndarray, t_end: float, rtol: float, atol: float) -> CompiledRun:
+def run_one_call(
+    model, x0: np.ndarray, t_end: float, rtol: float, atol: float, progress=None
+) -> CompiledRun:
     """One CVODE run to t_end with the compiled callbacks. rtol, atol: as CVODE takes them
-    (already scaled by TOL_SCALE)."""
+    (already scaled by TOL_SCALE). progress: called with each step's time, PROGRESS_CHUNK
+    steps at a time (the loop returns to Python between chunks; the same steps and bits)."""
     from uavland.model.kernels import cvode_calls
     from uavland.model.kernels.pairs import _all_pairs
     from uavland.model.kernels.sampled import kernel_arguments
@@ -240,9 +245,19 @@ def run_one_call(model, x0: np.ndarray, t_end: float, rtol: float, atol: float) 
         check(lib.CVodeSetMaxOrd(mem, 5), "CVodeSetMaxOrd")
         check(lib.CVodeSetMaxNumSteps(mem, MAX_NUM_STEPS), "CVodeSetMaxNumSteps")
         check(lib.CVodeSetStopTime(mem, float(t_end)), "CVodeSetStopTime")
-        flag, t, y = cvode_calls.cvode_steps(
-            lib.cvode_address, mem.value, yy, y_data, m, float(t_end)
-        )
+        chunk = _ALL_STEPS if progress is None else PROGRESS_CHUNK
+        pieces_t, pieces_y, flag = [], [], 0
+        while flag == 0:
+            flag, t, y = cvode_calls.cvode_steps(
+                lib.cvode_address, mem.value, yy, y_data, m, float(t_end), chunk, not pieces_t
+            )
+            pieces_t.append(t)
+            pieces_y.append(y)
+            if progress is not None:
+                for tk in t[1:] if len(pieces_t) == 1 else t:
+                    progress(float(tk))
+        t = np.concatenate(pieces_t) if len(pieces_t) > 1 else pieces_t[0]
+        y = np.concatenate(pieces_y) if len(pieces_y) > 1 else pieces_y[0]
         nfev, njev = _c_long(), _c_long()
         lib.CVodeGetNumRhsEvals(mem, ctypes.byref(nfev))
         lib.CVodeGetNumJacEvals(mem, ctypes.byref(njev))

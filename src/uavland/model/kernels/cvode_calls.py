@@ -281,24 +281,27 @@ RHS, JACOBIAN, ROOT = _rhs_callback, _jac_callback, _root_callback
 
 # -- the step loop --------------------------------------------------------------------------------
 @_jit
-def cvode_steps(cvode, mem, yy, y_data, m, t_end):
+def cvode_steps(cvode, mem, yy, y_data, m, t_end, max_steps, with_start):
     """Step CVODE (``cvode``: the address of CVode; mem, yy: its memory and output N_Vector;
-    y_data: yy's data) with CV_ONE_STEP until its stop time, a root or a failure, recording
-    every returned (t, y) as scikit-sundae's one-call solve does.
+    y_data: yy's data) with CV_ONE_STEP until its stop time, a root, a failure or max_steps
+    steps, recording every returned (t, y) as scikit-sundae's one-call solve does; with_start:
+    row 0 is the state CVODE starts this call from (t = 0 on the first call).
 
-    Returns (last flag, t (S,), y (S, m)); row 0 is the initial state. Flags: 1 stop time
-    reached (CV_TSTOP_RETURN), 2 root found (the last row is at the root), < 0 failure (the
-    last row is CVODE's last time and state).
+    Returns (last flag, t (S,), y (S, m)). Flags: 0 max_steps taken (call again to go on),
+    1 stop time reached (CV_TSTOP_RETURN), 2 root found (the last row is at the root), < 0
+    failure (the last row is CVODE's last time and state).
     """
     y = carray(_as_pointer(y_data), (m,), np.float64)
     tret = np.zeros(1)
     cap = 1024
     ts = np.empty(cap)
     ys = np.empty((cap, m))
-    ts[0] = 0.0
-    ys[0] = y
-    k = 1
-    while True:
+    k = 0
+    if with_start:
+        ts[0] = 0.0
+        ys[0] = y
+        k = 1
+    for _ in range(max_steps):
         flag = _call_cvode(cvode, mem, t_end, yy, tret.ctypes.data, CV_ONE_STEP)
         if k == cap:
             cap *= 2
@@ -312,6 +315,7 @@ def cvode_steps(cvode, mem, yy, y_data, m, t_end):
         k += 1
         if flag != 0:
             return flag, ts[:k].copy(), ys[:k].copy()
+    return 0, ts[:k].copy(), ys[:k].copy()
 
 
 jit_setup.restore_cache_dir()
