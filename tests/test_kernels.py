@@ -324,3 +324,59 @@ def test_threads_switch_on_with_a_cut_from_parallel_min_n():
     assert Kernels(big, interaction_radius=60.0).threaded
     assert not Kernels(big).threaded  # all pairs: the serial all-pairs loop
     assert not Kernels(small, interaction_radius=60.0).threaded
+
+
+# --- large n without a cut: row sums, serial cell-list scans -------------------------------------
+
+
+@pytest.mark.parametrize("law", ["exact", "paper"])
+def test_row_sums_match_the_pair_loop_and_numpy(law):
+    """From ROW_SUM_MIN_N pairs the all-pairs terms are summed body by body (vectorised): the
+    same f, L parts and avoidance sums as the pair loop used below it, to rounding, and the
+    RHS of the numpy reference; random (non-symmetric) gains, both body kinds."""
+    from uavland.model.kernels import forces
+
+    n = forces.ROW_SUM_MIN_N + 7
+    rng = np.random.default_rng(8)
+    x = rng.uniform(0.0, 600.0, 12 * n)
+    radius = rng.uniform(0.5, 2.0, n)
+    gain = rng.uniform(0.5, 3.0, (n, n))
+    G = rng.uniform(1.0, 50.0, n)
+    out = {}
+    for name, kernel in [("loop", forces._pair_forces_all), ("rows", forces._pair_forces_rows)]:
+        A, f, parts = np.zeros(n), np.zeros((2 * n, 3)), np.zeros(9)
+        code = 0 if law == "exact" else 1
+        for body in range(2):
+            kernel(x, n, code, body, radius, gain, np.ascontiguousarray(gain.T), G, A, f, parts)
+        out[name] = (A, f, parts)
+    for got, want in zip(out["rows"], out["loop"], strict=True):
+        close(got, want, np.max(np.abs(want)))
+    assert np.max(np.abs(out["rows"][1] - out["loop"][1])) > 0  # another order: not the same code
+
+    sc = uavland.scenarios.random(forces.ROW_SUM_MIN_N + 1, 3, seed=3)
+    xs = perturbed_state(sc, seed=4)
+    k = Kernels(sc.params, law)
+    ref_law = control.get_law(law)
+    f0 = ref_law.force(xs, sc.params)
+    close(k.force(xs), f0, np.max(np.abs(f0)))
+    r0 = control.closed_loop_rhs(xs, sc.params, ref_law)
+    close(k.rhs(xs), r0, np.max(np.abs(f0)) + np.max(np.abs(r0)))
+    ref = potentials.lyapunov_breakdown(xs, sc.params)
+    got = k.breakdown(xs)
+    for key in ref:
+        close(got[key], ref[key], max(abs(ref[key]), 1.0))
+
+
+def test_serial_verlet_scans_give_the_threaded_lists():
+    """verlet_lists(..., threaded=False) (the serial models' event lists): the same arrays."""
+    from uavland.model.kernels.pairs import verlet_lists
+
+    rng = np.random.default_rng(5)
+    n = 500
+    uav = rng.uniform(0, 40.0, size=(n, 3))  # crowded: the scan buffers refill
+    platform = rng.uniform(0, 60.0, size=(n, 3))
+    a = verlet_lists(uav, platform, 9.0, threaded=True)
+    b = verlet_lists(uav, platform, 9.0, threaded=False)
+    for u, v in zip(a, b, strict=True):
+        np.testing.assert_array_equal(u, v)
+    assert all(len(u) > 100 for u in a)

@@ -227,7 +227,7 @@ class Kernels:
         if held is not None and moved(x, held[1]) < (0.5 * skin) ** 2:
             return held[0], False
         blocks = x.reshape(self.n, 4, 3)
-        lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin)
+        lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin, bool(self.threaded))
         self._verlet_lists[key] = (lists, x.copy())
         return lists, True
 

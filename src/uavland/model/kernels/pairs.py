@@ -169,6 +169,49 @@ def _grid_cross(upos, ppos, radius_cut, pgrid):
     return _joined(found, count)
 
 
+@_jit
+def _grid_pairs_serial(pos, radius_cut, grid):
+    """:func:`_grid_pairs` on one thread (the same list): for the models that run serial,
+    where waking numba's thread pool for a small scan costs more than the scan (on a busy
+    2-core machine ~10 ms a call, against ~0.05 ms of scanning at n = 1000)."""
+    _, dims, cx, start, order = grid
+    m = pos.shape[0]
+    r2 = radius_cut * radius_cut
+    B = _SCAN_BLOCKS
+    room = _SCAN_ROOM * ((m + B - 1) // B) + 16
+    count = np.full(B, -1, dtype=np.int64)
+    found = np.empty((B, 1, 2), dtype=np.int64)
+    while count.min() < 0:
+        found = np.empty((B, room, 2), dtype=np.int64)
+        for blk in range(B):
+            count[blk] = _scan_rows(
+                pos, blk * m // B, (blk + 1) * m // B, cx, dims, start, order, r2, found[blk]
+            )
+        room *= 2
+    return _joined(found, count)
+
+
+@_jit
+def _grid_cross_serial(upos, ppos, radius_cut, pgrid):
+    """:func:`_grid_cross` on one thread (the same list; see :func:`_grid_pairs_serial`)."""
+    lo, dims, _, start, order = pgrid
+    n = upos.shape[0]
+    r2 = radius_cut * radius_cut
+    B = _SCAN_BLOCKS
+    room = _SCAN_ROOM * ((n + B - 1) // B) + 16
+    count = np.full(B, -1, dtype=np.int64)
+    found = np.empty((B, 1, 2), dtype=np.int64)
+    while count.min() < 0:
+        found = np.empty((B, room, 2), dtype=np.int64)
+        for blk in range(B):
+            i0, i1 = blk * n // B, (blk + 1) * n // B
+            count[blk] = _scan_cross(
+                upos, ppos, i0, i1, lo, radius_cut, dims, start, order, r2, found[blk]
+            )
+        room *= 2
+    return _joined(found, count)
+
+
 def _cell_pairs(pos: np.ndarray, radius_cut: float) -> np.ndarray:
     """Unordered pairs (i < j) of rows of pos (m, 3) closer than radius_cut, via a cell list;
     in row order i, each row's partners in the order the cells are scanned (whatever the
@@ -214,7 +257,7 @@ def cross_pairs(uav_pos: np.ndarray, platform_pos: np.ndarray, radius: float | N
 
 
 def verlet_lists(
-    uav_pos: np.ndarray, platform_pos: np.ndarray, radius: float
+    uav_pos: np.ndarray, platform_pos: np.ndarray, radius: float, threaded: bool = True
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(UAV pairs i < j, platform pairs i < j, (UAV i, platform j != i) pairs), (K, 2) each,
     of the centres closer than ``radius``; uav_pos, platform_pos (n, 3) m.
@@ -222,12 +265,16 @@ def verlet_lists(
     The same lists as :func:`neighbour_pairs` of each kind and :func:`cross_pairs`, with the
     platforms' cell list built once for both of theirs: the cross scan looks each UAV up in
     it, instead of a cell list of all 2 n centres whose same-kind pairs were thrown away
-    (which had tripled the cost of a rebuild).
+    (which had tripled the cost of a rebuild). threaded False: the scans on one thread (the
+    same lists).
     """
     r = float(radius)
     u = np.ascontiguousarray(uav_pos, dtype=float)
     p = np.ascontiguousarray(platform_pos, dtype=float)
     pgrid = _cell_grid(p, r)
+    if not threaded:
+        pairs, cross = _grid_pairs_serial, _grid_cross_serial
+        return pairs(u, r, _cell_grid(u, r)), pairs(p, r, pgrid), cross(u, p, r, pgrid)
     return _cell_pairs(u, r), _grid_pairs(p, r, pgrid), _grid_cross(u, p, r, pgrid)
 
 
