@@ -380,3 +380,25 @@ def test_serial_verlet_scans_give_the_threaded_lists():
     for u, v in zip(a, b, strict=True):
         np.testing.assert_array_equal(u, v)
     assert all(len(u) > 100 for u in a)
+
+
+@pytest.mark.parametrize("spread", [1.0, 40.0])  # 40: every pair far apart, the fallback path
+def test_listed_diagnostic_gaps_equal_all_pairs(spread):
+    """Without a cut and n > 64 each sample's pair gaps come from a cell list where that
+    provably holds the smallest: the same numbers as the all-pairs diagnostics, bit for bit."""
+    from uavland.model.kernels.gaps import _diagnostics
+
+    sc = uavland.scenarios.random(70, 3, seed=2)
+    k = Kernels(sc.params, "exact")
+    x0 = sc.initial_state()
+    rng = np.random.default_rng(6)
+    Y = np.stack([x0 + rng.normal(0.0, 0.3, x0.size) for _ in range(3)])
+    if spread > 1.0:  # stretch the horizontal positions about the origin (all pairs > 50 m)
+        Y = Y.reshape(3, 70, 4, 3)
+        Y[:, :, ::2, :2] *= spread
+        Y = Y.reshape(3, -1)
+    got = k.diagnostics(Y)
+    want = _diagnostics(Y, k.n, k.code, k.delta, *k._args, k._all, k.cut, k._all_cross)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+    assert np.all(np.isfinite(got[3][:, [2, 5, 6]]))

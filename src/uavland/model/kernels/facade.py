@@ -55,6 +55,9 @@ EVENT_SKIN = 10.0  # metres of Verlet skin for the event's pair list
 # Kernels.event_gap answers EVENT_GAP_CAP without the gap kernel while it provably is that; this
 # much of the margin (metres) is kept back, far above the rounding of a gap (~1e-13 m)
 EVENT_CLEAR_SLACK = 1e-6
+# Kernels.diagnostics without a cut (n > 64) takes each sample's pair gaps from a cell list of
+# the centres closer than this (metres) where that provably holds the smallest gap
+DIAG_GAP_RADIUS = 50.0
 
 
 @dataclass
@@ -450,6 +453,8 @@ class Kernels:
     def diagnostics(self, Y: np.ndarray):
         """(parts (T, 9), rate (T,), dissipation (T,), gaps (T, 8)) for states Y (T, 12 n)."""
         Y = np.ascontiguousarray(Y, dtype=float)
+        if self._all is not None and self.n > 64:
+            return self._diagnostics_listed(Y)
         if self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
             return _diagnostics(*head, self._all, self.cut, self._all_cross)
@@ -458,6 +463,31 @@ class Kernels:
             pr = self.pairs(x)
             head = (x[None, :], self.n, self.code, self.delta, *self._args)
             r = _diagnostics(*head, pr, self.cut, self.cross(x))
+            for lst, v in zip(out, r, strict=True):
+                lst.append(v)
+        return tuple(np.concatenate(v) for v in out)
+
+    def _diagnostics_listed(self, Y: np.ndarray):
+        """:meth:`diagnostics` without a cut for n > 64: L, its rate and the force from every
+        pair, as before, but each sample's pair gaps (UAV pairs, platform pairs, UAV i -
+        platform j) from a cell list of the centres closer than DIAG_GAP_RADIUS instead of all
+        O(n^2) pairs. Exact: a pair left out has its centres at least that far apart, so its
+        gap is at least DIAG_GAP_RADIUS - (largest radius sum); where a kind's smallest listed
+        gap is not below that bound (less EVENT_CLEAR_SLACK) the sample's gaps are taken over
+        all pairs. The same numbers as the all-pairs loop (a minimum is exact)."""
+        n = self.n
+        bound = DIAG_GAP_RADIUS - self._max_reach - EVENT_CLEAR_SLACK
+        no_gain = np.zeros((0, 2))
+        out = [[], [], [], []]
+        for x in Y:
+            blocks = x.reshape(n, 4, 3)
+            uu, vv, cross = verlet_lists(blocks[:, 0], blocks[:, 2], DIAG_GAP_RADIUS, False)
+            listed = (uu, no_gain, vv, no_gain, *self._all[4:])  # force: the ZETA_T/PSI_T loop
+            head = (x[None, :], n, self.code, self.delta, *self._args)
+            r = _diagnostics(*head, listed, self.cut, cross)
+            if max(r[3][0, 2], r[3][0, 5], r[3][0, 6]) > bound:  # not provably the smallest
+                r[3][0] = _gaps(x, n, *self._gap_args(), self._all[UAV], self._all[PLATFORM],
+                                self._all_cross)  # fmt: skip
             for lst, v in zip(out, r, strict=True):
                 lst.append(v)
         return tuple(np.concatenate(v) for v in out)
