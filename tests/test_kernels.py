@@ -402,3 +402,27 @@ def test_listed_diagnostic_gaps_equal_all_pairs(spread):
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
     assert np.all(np.isfinite(got[3][:, [2, 5, 6]]))
+
+
+def test_fast_body_field_matches_the_body_field():
+    """The threaded RHS's wall and obstacle sums (vectorised obstacle loop): the same A and
+    force as _body_field, to rounding, for bodies near walls and obstacles."""
+    from uavland.model.kernels.forces import _body_field, _body_field_fast
+
+    rng = np.random.default_rng(9)
+    q = 13
+    eta = np.array([300.0, 200.0, 120.0])
+    oc = rng.uniform(40.0, 160.0, (q, 3))
+    ro = rng.uniform(5.0, 15.0, q)
+    x = np.concatenate([rng.uniform(2.0, 30.0, 3), rng.uniform(-1, 1, 3)])
+    for _ in range(20):
+        x[:3] = rng.uniform(2.0, 118.0, 3)
+        if np.min(np.linalg.norm(oc - x[:3], axis=1) - ro) < 2.0:
+            continue
+        wall, obst = rng.uniform(0.5, 3.0, 6), rng.uniform(0.5, 3.0, q)
+        a = _body_field(x, 0, 1.0, eta, oc, ro, wall, obst, 7.0, False)[:4]
+        b = _body_field_fast(
+            x, 0, 1.0, eta, *(oc[:, k].copy() for k in range(3)), ro, wall, obst, 7.0
+        )
+        for u, v in zip(a, b, strict=True):
+            assert abs(u - v) <= ROUNDING * max(abs(v), max(abs(w) for w in a[1:]))

@@ -9,7 +9,7 @@ from uavland.model.kernels._jit import _inline, _jit, _pjit
 from uavland.model.kernels.bundles import merged_cross
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.forces import (
-    _body_field,
+    _body_field_fast,
     _cross_term,
     _owner_force,
     _owner_terms,
@@ -166,13 +166,18 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
             i = cross[k, 0]
             j = cross[k, 1]
             _cross_into(x, law, i, j, kappa[k], rp[i] + rv[j], Gp[i], cut, chunk)
+    ocx = oc[:, 0].copy()  # the obstacle centres as three arrays: see _body_field_fast
+    ocy = oc[:, 1].copy()
+    ocz = oc[:, 2].copy()
     for row in nb.prange(2 * n):
         i = row % n
         if row < n:
-            field = _body_field(x, 12 * i, rp[i], eta, oc, ro, be[i], al[i], G[row], False)
+            field = _body_field_fast(x, 12 * i, rp[i], eta, ocx, ocy, ocz, ro, be[i], al[i], G[row])
         else:
-            field = _body_field(x, 12 * i + 6, rv[i], eta, oc, ro, ga[i], vs[i], G[row], False)
-        a_sum, f0, f1, f2, _, _ = field
+            field = _body_field_fast(
+                x, 12 * i + 6, rv[i], eta, ocx, ocy, ocz, ro, ga[i], vs[i], G[row]
+            )
+        a_sum, f0, f1, f2 = field
         col = 0 if row < n else 4
         for c in range(C):
             a_sum += buf[c, i, col]
