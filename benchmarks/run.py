@@ -3,7 +3,8 @@
     python benchmarks/run.py                # Table I (baseline + every back-end), first call,
                                             # scaling in n up to 1000 pairs
     python benchmarks/run.py --quick        # Table I and scaling up to 200 pairs only
-    python benchmarks/run.py --huge         # also 10,000 pairs with interaction_radius (minutes)
+    python benchmarks/run.py --huge         # also 10,000 pairs, interaction_radius 60 m and
+                                            # avoid_other_platforms (minutes)
     python benchmarks/run.py --only table1  # cases whose name starts with a prefix
     python benchmarks/run.py --only scaling:n=1000 --merge   # rerun some, keep the others
 
@@ -128,8 +129,11 @@ def run_case(name: str, repeat: int) -> dict:
         # interaction_radius]): the scenario (and its Params) made inside the timing, the
         # library's own sampling. "tuned": Params built outside the timing, max_points=200.
         mode = opts.get("mode", "tuned")
+        # avoid=1: random(..., avoid_other_platforms=True), the 10,000-pair case since issue 15
+        # (with the paper's law that scenario has a UAV - other platform contact at 27.95 s)
+        avoid = opts.get("avoid") == "1"
         t0 = time.perf_counter()
-        sc = uavland.scenarios.random(n, 20, seed=0)
+        sc = uavland.scenarios.random(n, 20, seed=0, avoid_other_platforms=avoid)
         sc.params  # noqa: B018  (built outside the timing)
         build = time.perf_counter() - t0
         t_end = float(opts.get("t_end", 200.0))
@@ -138,13 +142,16 @@ def run_case(name: str, repeat: int) -> dict:
             tuning["solver"] = solver
 
         def go():
-            scenario = sc if mode == "tuned" else uavland.scenarios.random(n, 20, seed=0)
+            if mode == "tuned":
+                scenario = sc
+            else:
+                scenario = uavland.scenarios.random(n, 20, seed=0, avoid_other_platforms=avoid)
             return uavland.simulate(
                 scenario, t_end=t_end, rtol=1e-6, atol=1e-8, interaction_radius=radius, **tuning
             )
 
         if radius is not None:  # compile/load the cut kernels on a small problem first
-            small = uavland.scenarios.random(50, 20, seed=1)
+            small = uavland.scenarios.random(50, 20, seed=1, avoid_other_platforms=avoid)
             uavland.simulate(small, t_end=1.0, rtol=1e-6, atol=1e-8, interaction_radius=radius)
             _warm_threaded(small, radius)
         wall, r = _timed(go, repeat) if n <= 200 else _timed_once(go)
@@ -152,6 +159,7 @@ def run_case(name: str, repeat: int) -> dict:
         rec.update(
             scenario=f"random n={n} q=20 t_end={t_end:g}"
             + (f" R={radius:g}" if radius else "")
+            + (" avoid_other_platforms" if avoid else "")
             + ("" if mode == "tuned" else " (defaults)"),
             options=mode,
             backend=r.stats.solver + ("" if solver == "cvode" else ""),
@@ -221,7 +229,7 @@ def _cases(args) -> list[str]:
     ]
     cases += ["crossover:n=200,solver=bdf-sparse"]
     if args.huge:
-        cases += ["huge:n=10000,R=60", "huge:n=10000,R=60,mode=defaults"]
+        cases += ["huge:n=10000,R=60,avoid=1", "huge:n=10000,R=60,avoid=1,mode=defaults"]
     if args.only:
         cases = [c for c in cases if any(c.startswith(p) for p in args.only)]
     return cases

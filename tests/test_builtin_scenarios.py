@@ -74,6 +74,19 @@ def test_random_uses_table_one_radii_and_gains():
     )
 
 
+def test_random_can_avoid_other_platforms():
+    """The generator's avoid_other_platforms: the same bodies, targets and name, the option on
+    (kappa_ij off the diagonal in Params); off by default (the paper)."""
+    plain = scenarios.random(pairs=4, obstacles=1, seed=2)
+    avoid = scenarios.random(pairs=4, obstacles=1, seed=2, avoid_other_platforms=True)
+    assert not plain.avoid_other_platforms and plain.params.kappa is None
+    assert avoid.avoid_other_platforms and avoid.name == plain.name
+    assert avoid.initial_state().tolist() == plain.initial_state().tolist()
+    assert avoid.params.target.tolist() == plain.params.target.tolist()
+    kappa = avoid.params.kappa
+    assert np.all(np.diag(kappa) == 0) and np.all(kappa[~np.eye(4, dtype=bool)] == 5.0)
+
+
 def test_random_ten_thousand_pairs_is_valid():
     s = scenarios.random(pairs=10_000, obstacles=200, seed=0)
     assert s.n == 10_000

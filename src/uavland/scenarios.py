@@ -136,12 +136,19 @@ def random(
     workspace: Sequence[float] | None = None,
     *,
     name: str | None = None,
+    avoid_other_platforms: bool = False,
 ) -> Scenario:
     """A valid random scenario with Table I radii and gains, deterministic for a given seed.
 
     pairs: n >= 1; obstacles: q >= 0; seed: any int for ``numpy.random.default_rng``.
     workspace: (eta_1, eta_2, eta_3) metres, or None for a box that grows with n and q
         (138 m x 138 m for n = 2, q = 2; 3786 m x 2762 m for n = 10,000, q = 0).
+    avoid_other_platforms: the scenario's option of that name (not the paper; default kappa
+        5): UAV i also avoids every other pair's platform. The same bodies and targets either
+        way. In large random scenarios a UAV of the paper's law can meet another pair's
+        platform (e.g. ``random(10000, 20, seed=0)`` with interaction_radius 60 m: COLLISION
+        at t = 27.95 s); with the option L is infinite at such a contact too, and that run
+        reaches t = 200 s contact-free (docs/performance.md, issue 15).
 
     Platforms (radius 4) and targets (radius 3) sit on the ground plane z = 10 as in Table I,
     each in its own cell of a 16 m grid; each UAV (radius 1) starts above its platform's cell,
@@ -229,6 +236,7 @@ def random(
     data = {
         "name": name or f"random-n{n}-q{q}-s{seed}",
         "workspace": eta.tolist(),
+        "avoid_other_platforms": bool(avoid_other_platforms),
         "pairs": [
             {
                 "uav": {"position": uav[i], "radius": _UAV_RADIUS},
