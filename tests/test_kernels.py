@@ -382,10 +382,12 @@ def test_serial_verlet_scans_give_the_threaded_lists():
     assert all(len(u) > 100 for u in a)
 
 
-@pytest.mark.parametrize("spread", [1.0, 40.0])  # 40: every pair far apart, the fallback path
+# 1: as built (UAVs high above the platforms: wider lists for their gaps); 4: wider lists for
+# every kind; 400: every pair beyond the widest list, so all pairs
+@pytest.mark.parametrize("spread", [1.0, 4.0, 400.0])
 def test_listed_diagnostic_gaps_equal_all_pairs(spread):
-    """Without a cut and n > 64 each sample's pair gaps come from a cell list where that
-    provably holds the smallest: the same numbers as the all-pairs diagnostics, bit for bit."""
+    """Without a cut and n > 64 each sample's pair gaps come from cell lists that provably
+    hold the smallest: the same numbers as the all-pairs diagnostics, bit for bit."""
     from uavland.model.kernels.gaps import _diagnostics
 
     sc = uavland.scenarios.random(70, 3, seed=2)

@@ -470,24 +470,39 @@ class Kernels:
     def _diagnostics_listed(self, Y: np.ndarray):
         """:meth:`diagnostics` without a cut for n > 64: L, its rate and the force from every
         pair, as before, but each sample's pair gaps (UAV pairs, platform pairs, UAV i -
-        platform j) from a cell list of the centres closer than DIAG_GAP_RADIUS instead of all
-        O(n^2) pairs. Exact: a pair left out has its centres at least that far apart, so its
-        gap is at least DIAG_GAP_RADIUS - (largest radius sum); where a kind's smallest listed
-        gap is not below that bound (less EVENT_CLEAR_SLACK) the sample's gaps are taken over
-        all pairs. The same numbers as the all-pairs loop (a minimum is exact)."""
+        platform j) from cell lists instead of all O(n^2) pairs: of the centres closer than
+        r = DIAG_GAP_RADIUS, then 2 r, 4 r, 8 r for a kind not yet settled, then all pairs.
+        Exact: a pair left out of a list of radius r has its centres at least r apart, so its
+        gap is at least r - (largest radius sum); a kind is settled once its smallest listed
+        gap is below that bound (less EVENT_CLEAR_SLACK). The same numbers as the all-pairs
+        loop (a minimum is exact)."""
         n = self.n
-        bound = DIAG_GAP_RADIUS - self._max_reach - EVENT_CLEAR_SLACK
         no_gain = np.zeros((0, 2))
+        slack = self._max_reach + EVENT_CLEAR_SLACK
+        kinds = (2, 5, 6)  # uav_uav, platform_platform, uav_platform (metrics.CLEARANCE_KINDS)
         out = [[], [], [], []]
         for x in Y:
             blocks = x.reshape(n, 4, 3)
-            uu, vv, cross = verlet_lists(blocks[:, 0], blocks[:, 2], DIAG_GAP_RADIUS, False)
+            radius = DIAG_GAP_RADIUS
+            uu, vv, cross = verlet_lists(blocks[:, 0], blocks[:, 2], radius, False)
             listed = (uu, no_gain, vv, no_gain, *self._all[4:])  # force: the ZETA_T/PSI_T loop
             head = (x[None, :], n, self.code, self.delta, *self._args)
             r = _diagnostics(*head, listed, self.cut, cross)
-            if max(r[3][0, 2], r[3][0, 5], r[3][0, 6]) > bound:  # not provably the smallest
-                r[3][0] = _gaps(x, n, *self._gap_args(), self._all[UAV], self._all[PLATFORM],
-                                self._all_cross)  # fmt: skip
+            gaps = r[3][0]
+            open_kinds = [k for k in kinds if gaps[k] > radius - slack]
+            while open_kinds:
+                if radius < 8 * DIAG_GAP_RADIUS:
+                    radius *= 2
+                    lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius, False)
+                else:  # all pairs: every kind settles
+                    radius = np.inf
+                    lists = (self._all[UAV], self._all[PLATFORM], self._all_cross)
+                wider = _gaps(x, n, *self._gap_args(), *lists)
+                bound = radius - slack
+                for k in list(open_kinds):
+                    if wider[k] <= bound or radius == np.inf:
+                        gaps[k] = wider[k]
+                        open_kinds.remove(k)
             for lst, v in zip(out, r, strict=True):
                 lst.append(v)
         return tuple(np.concatenate(v) for v in out)
