@@ -8,8 +8,8 @@
   ``forces._pair_forces_rows`` (one sum per body over all the others: twice the terms, but
   vectorised), the kernel of the all-pairs RHS from ``ROW_SUM_MIN_N`` pairs;
 * wall and obstacle terms of every body (q = 20) at the initial state of
-  ``random(10000, 20, seed=0)``: ``forces._body_field`` against ``forces._body_field_fast``
-  (the threaded RHS's), each in a one-thread loop over the 20,000 bodies.
+  ``random(10000, 20, seed=0)``: ``forces._body_field`` in a loop over the 20,000 bodies against
+  ``forces._body_fields_fast`` (the threaded RHS's, here on one thread over all rows).
 
 Best and mean of repeated calls (benchmarks/timing.py), the two alternated in rounds so both
 see the same load; the load average is recorded. Also prints the largest difference of the
@@ -45,15 +45,9 @@ def _fields_loop(x, n, rp, rv, eta, oc, ro, be, ga, al, vs, G, out):
         out[row, 0], out[row, 1], out[row, 2], out[row, 3] = a, f0, f1, f2
 
 
-@nb.njit(cache=False, nogil=True, error_model="numpy")
 def _fields_fast(x, n, rp, rv, eta, oc, ro, be, ga, al, vs, G, out):
-    ocx, ocy, ocz = oc[:, 0].copy(), oc[:, 1].copy(), oc[:, 2].copy()
-    for row in range(2 * n):
-        i = row % n
-        base, r = (12 * i, rp[i]) if row < n else (12 * i + 6, rv[i])
-        wg, og = (be[i], al[i]) if row < n else (ga[i], vs[i])
-        a, f0, f1, f2 = forces._body_field_fast(x, base, r, eta, ocx, ocy, ocz, ro, wg, og, G[row])
-        out[row, 0], out[row, 1], out[row, 2], out[row, 3] = a, f0, f1, f2
+    centres = (oc[:, 0].copy(), oc[:, 1].copy(), oc[:, 2].copy())  # as the threaded RHS does
+    forces._body_fields_fast(x, n, 0, 2 * n, rp, rv, eta, *centres, ro, be, ga, al, vs, G, out)
 
 
 def _rel(a, b) -> float:
@@ -99,7 +93,7 @@ def _fields_case(rounds: int) -> list[dict]:
     return _rounds(
         "wall + obstacle terms, 20,000 bodies, q = 20",
         {"_body_field (before)": lambda: _fields_loop(*args, outs["loop"]),
-         "_body_field_fast (after)": lambda: _fields_fast(*args, outs["fast"])},
+         "_body_fields_fast (after)": lambda: _fields_fast(*args, outs["fast"])},
         rounds, 50, lambda: _rel(outs["fast"], outs["loop"]),
     )  # fmt: skip
 

@@ -406,25 +406,37 @@ def test_listed_diagnostic_gaps_equal_all_pairs(spread):
     assert np.all(np.isfinite(got[3][:, [2, 5, 6]]))
 
 
-def test_fast_body_field_matches_the_body_field():
-    """The threaded RHS's wall and obstacle sums (vectorised obstacle loop): the same A and
-    force as _body_field, to rounding, for bodies near walls and obstacles."""
-    from uavland.model.kernels.forces import _body_field, _body_field_fast
+def test_fast_body_fields_match_the_body_field():
+    """The threaded RHS's wall and obstacle sums (vectorised obstacle loop, branch-free walls):
+    the same A and force as _body_field, to rounding, for UAV and platform rows near walls
+    and obstacles, whatever block of rows a call covers."""
+    from uavland.model.kernels.forces import _body_field, _body_fields_fast
 
     rng = np.random.default_rng(9)
-    q = 13
+    n, q = 40, 13
     eta = np.array([300.0, 200.0, 120.0])
     oc = rng.uniform(40.0, 160.0, (q, 3))
     ro = rng.uniform(5.0, 15.0, q)
-    x = np.concatenate([rng.uniform(2.0, 30.0, 3), rng.uniform(-1, 1, 3)])
-    for _ in range(20):
-        x[:3] = rng.uniform(2.0, 118.0, 3)
-        if np.min(np.linalg.norm(oc - x[:3], axis=1) - ro) < 2.0:
-            continue
-        wall, obst = rng.uniform(0.5, 3.0, 6), rng.uniform(0.5, 3.0, q)
-        a = _body_field(x, 0, 1.0, eta, oc, ro, wall, obst, 7.0, False)[:4]
-        b = _body_field_fast(
-            x, 0, 1.0, eta, *(oc[:, k].copy() for k in range(3)), ro, wall, obst, 7.0
+    x = rng.uniform(-1.0, 1.0, 12 * n)
+    for i in range(n):
+        for off in (0, 6):
+            while True:
+                p = rng.uniform([2.0, 2.0, 2.0], eta - 2.0)
+                if np.min(np.linalg.norm(oc - p, axis=1) - ro) > 2.0:
+                    break
+            x[12 * i + off : 12 * i + off + 3] = p
+    rp, rv = np.full(n, 1.0), np.full(n, 1.5)
+    be, ga = rng.uniform(0.5, 3.0, (n, 6)), rng.uniform(0.5, 3.0, (n, 6))
+    al, vs = rng.uniform(0.5, 3.0, (n, q)), rng.uniform(0.5, 3.0, (n, q))
+    G = rng.uniform(1.0, 1e4, 2 * n)
+    centres = tuple(oc[:, k].copy() for k in range(3))
+    got = np.full((2 * n, 4), np.nan)
+    for r0, r1 in ((0, 7), (7, 2 * n)):
+        _body_fields_fast(x, n, r0, r1, rp, rv, eta, *centres, ro, be, ga, al, vs, G, got)
+    for row in range(2 * n):
+        i, body = row % n, row // n
+        args = (
+            (rp[i], eta, oc, ro, be[i], al[i]) if body == 0 else (rv[i], eta, oc, ro, ga[i], vs[i])
         )
-        for u, v in zip(a, b, strict=True):
-            assert abs(u - v) <= ROUNDING * max(abs(v), max(abs(w) for w in a[1:]))
+        want = np.array(_body_field(x, 12 * i + 6 * body, *args, G[row], False)[:4])
+        assert np.max(np.abs(got[row] - want)) <= ROUNDING * np.max(np.abs(want)), row

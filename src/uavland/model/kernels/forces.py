@@ -355,44 +355,51 @@ def _body_field(x, base, r, eta, oc, ro, wall_gain, obstacle_gain, G, with_parts
 
 
 @nb.njit(**_VECTOR)
-def _body_field_fast(x, base, r, eta, ocx, ocy, ocz, ro, wall_gain, obstacle_gain, G):
-    """(A, f0, f1, f2) of :func:`_body_field` (no shares of L) with the obstacle sum in a loop
-    the compiler vectorises: obstacle centres as three arrays ocx, ocy, ocz (q,). ~4x faster
-    for q = 20 (0.40 ms against 1.7 ms for 20,000 bodies); equal to it to rounding (another
-    order of additions). The threaded RHS's (not inlined: it keeps its own fastmath flags)."""
-    p0 = x[base]
-    p1 = x[base + 1]
-    p2 = x[base + 2]
-    A = 0.0
-    f0 = 0.0
-    f1 = 0.0
-    f2 = 0.0
-    for o in range(ocx.shape[0]):
-        c = obstacle_gain[o]
-        t0 = p0 - ocx[o]
-        t1 = p1 - ocy[o]
-        t2 = p2 - ocz[o]
-        reach = r + ro[o]
-        inv = 1.0 / (0.5 * (t0 * t0 + t1 * t1 + t2 * t2 - reach * reach))
-        A += c * inv
-        w = c * G * inv * inv
-        f0 -= w * t0
-        f1 -= w * t1
-        f2 -= w * t2
-    for s in range(6):  # walls, as in _body_field
-        a = s % 3
-        pa = p0 if a == 0 else (p1 if a == 1 else p2)
-        H = pa - r if s < 3 else eta[a] - pa - r
-        inv = 1.0 / H
-        A += wall_gain[s] * inv
-        t = wall_gain[s] * G * inv * inv * (1.0 if s < 3 else -1.0)
-        if a == 0:
-            f0 -= t
-        elif a == 1:
-            f1 -= t
+def _body_fields_fast(x, n, r0, r1, rp, rv, eta, ocx, ocy, ocz, ro, be, ga, al, vs, G, out):
+    """(A, f0, f1, f2) of :func:`_body_field` (no shares of L) for the body rows r0 <= row < r1
+    (row < n: UAV row, else platform row - n) into out (2 n, 4), with the obstacle sum in a
+    loop the compiler vectorises (obstacle centres as three arrays ocx, ocy, ocz (q,)) and
+    the walls without branches. Equal to it to rounding (another order of additions); each
+    row's numbers do not depend on r0, r1. The threaded RHS's, one call per block of rows
+    (not inlined: it keeps its own fastmath flags; numba would give it the caller's)."""
+    for row in range(r0, r1):
+        i = row % n
+        if row < n:
+            base, r, wg, og = 12 * i, rp[i], be[i], al[i]
         else:
-            f2 -= t
-    return A, f0, f1, f2
+            base, r, wg, og = 12 * i + 6, rv[i], ga[i], vs[i]
+        Gi = G[row]
+        p0 = x[base]
+        p1 = x[base + 1]
+        p2 = x[base + 2]
+        A = 0.0
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        for o in range(ocx.shape[0]):
+            c = og[o]
+            t0 = p0 - ocx[o]
+            t1 = p1 - ocy[o]
+            t2 = p2 - ocz[o]
+            reach = r + ro[o]
+            inv = 1.0 / (0.5 * (t0 * t0 + t1 * t1 + t2 * t2 - reach * reach))
+            A += c * inv
+            w = c * Gi * inv * inv
+            f0 -= w * t0
+            f1 -= w * t1
+            f2 -= w * t2
+        # walls: H = x_a - r (gain wg[a]) and eta_a - x_a - r (gain wg[a + 3])
+        l0 = 1.0 / (p0 - r)
+        l1 = 1.0 / (p1 - r)
+        l2 = 1.0 / (p2 - r)
+        h0 = 1.0 / (eta[0] - p0 - r)
+        h1 = 1.0 / (eta[1] - p1 - r)
+        h2 = 1.0 / (eta[2] - p2 - r)
+        A += wg[0] * l0 + wg[1] * l1 + wg[2] * l2 + wg[3] * h0 + wg[4] * h1 + wg[5] * h2
+        out[row, 0] = A
+        out[row, 1] = f0 - Gi * (wg[0] * l0 * l0 - wg[3] * h0 * h0)
+        out[row, 2] = f1 - Gi * (wg[1] * l1 * l1 - wg[4] * h1 * h1)
+        out[row, 3] = f2 - Gi * (wg[2] * l2 * l2 - wg[5] * h2 * h2)
 
 
 @_inline

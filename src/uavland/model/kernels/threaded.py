@@ -9,7 +9,7 @@ from uavland.model.kernels._jit import _inline, _jit, _pjit
 from uavland.model.kernels.bundles import merged_cross
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.forces import (
-    _body_field_fast,
+    _body_fields_fast,
     _cross_term,
     _owner_force,
     _owner_terms,
@@ -27,6 +27,7 @@ PAIR_CHUNKS = 4
 # The threaded RHS is used with an interaction radius from this many pairs (below it the
 # threads' start-up, ~10 us a parallel loop, is a large part of an RHS call).
 PARALLEL_MIN_N = 1000
+FIELD_BLOCKS = 16  # blocks of body rows of the threaded RHS's wall and obstacle sums
 
 
 @_inline
@@ -166,18 +167,21 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
             i = cross[k, 0]
             j = cross[k, 1]
             _cross_into(x, law, i, j, kappa[k], rp[i] + rv[j], Gp[i], cut, chunk)
-    ocx = oc[:, 0].copy()  # the obstacle centres as three arrays: see _body_field_fast
+    ocx = oc[:, 0].copy()  # the obstacle centres as three arrays: see _body_fields_fast
     ocy = oc[:, 1].copy()
     ocz = oc[:, 2].copy()
+    fields = np.empty((2 * n, 4))
+    B = FIELD_BLOCKS
+    for blk in nb.prange(B):
+        r0 = blk * 2 * n // B
+        r1 = (blk + 1) * 2 * n // B
+        _body_fields_fast(x, n, r0, r1, rp, rv, eta, ocx, ocy, ocz, ro, be, ga, al, vs, G, fields)
     for row in nb.prange(2 * n):
         i = row % n
-        if row < n:
-            field = _body_field_fast(x, 12 * i, rp[i], eta, ocx, ocy, ocz, ro, be[i], al[i], G[row])
-        else:
-            field = _body_field_fast(
-                x, 12 * i + 6, rv[i], eta, ocx, ocy, ocz, ro, ga[i], vs[i], G[row]
-            )
-        a_sum, f0, f1, f2 = field
+        a_sum = fields[row, 0]
+        f0 = fields[row, 1]
+        f1 = fields[row, 2]
+        f2 = fields[row, 3]
         col = 0 if row < n else 4
         for c in range(C):
             a_sum += buf[c, i, col]
