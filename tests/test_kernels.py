@@ -324,3 +324,119 @@ def test_threads_switch_on_with_a_cut_from_parallel_min_n():
     assert Kernels(big, interaction_radius=60.0).threaded
     assert not Kernels(big).threaded  # all pairs: the serial all-pairs loop
     assert not Kernels(small, interaction_radius=60.0).threaded
+
+
+# --- large n without a cut: row sums, serial cell-list scans -------------------------------------
+
+
+@pytest.mark.parametrize("law", ["exact", "paper"])
+def test_row_sums_match_the_pair_loop_and_numpy(law):
+    """From ROW_SUM_MIN_N pairs the all-pairs terms are summed body by body (vectorised): the
+    same f, L parts and avoidance sums as the pair loop used below it, to rounding, and the
+    RHS of the numpy reference; random (non-symmetric) gains, both body kinds."""
+    from uavland.model.kernels import forces
+
+    n = forces.ROW_SUM_MIN_N + 7
+    rng = np.random.default_rng(8)
+    x = rng.uniform(0.0, 600.0, 12 * n)
+    radius = rng.uniform(0.5, 2.0, n)
+    gain = rng.uniform(0.5, 3.0, (n, n))
+    G = rng.uniform(1.0, 50.0, n)
+    out = {}
+    for name, kernel in [("loop", forces._pair_forces_all), ("rows", forces._pair_forces_rows)]:
+        A, f, parts = np.zeros(n), np.zeros((2 * n, 3)), np.zeros(9)
+        code = 0 if law == "exact" else 1
+        for body in range(2):
+            kernel(x, n, code, body, radius, gain, np.ascontiguousarray(gain.T), G, A, f, parts)
+        out[name] = (A, f, parts)
+    for got, want in zip(out["rows"], out["loop"], strict=True):
+        close(got, want, np.max(np.abs(want)))
+    assert np.max(np.abs(out["rows"][1] - out["loop"][1])) > 0  # another order: not the same code
+
+    sc = uavland.scenarios.random(forces.ROW_SUM_MIN_N + 1, 3, seed=3)
+    xs = perturbed_state(sc, seed=4)
+    k = Kernels(sc.params, law)
+    ref_law = control.get_law(law)
+    f0 = ref_law.force(xs, sc.params)
+    close(k.force(xs), f0, np.max(np.abs(f0)))
+    r0 = control.closed_loop_rhs(xs, sc.params, ref_law)
+    close(k.rhs(xs), r0, np.max(np.abs(f0)) + np.max(np.abs(r0)))
+    ref = potentials.lyapunov_breakdown(xs, sc.params)
+    got = k.breakdown(xs)
+    for key in ref:
+        close(got[key], ref[key], max(abs(ref[key]), 1.0))
+
+
+def test_serial_verlet_scans_give_the_threaded_lists():
+    """verlet_lists(..., threaded=False) (the serial models' event lists): the same arrays."""
+    from uavland.model.kernels.pairs import verlet_lists
+
+    rng = np.random.default_rng(5)
+    n = 500
+    uav = rng.uniform(0, 40.0, size=(n, 3))  # crowded: the scan buffers refill
+    platform = rng.uniform(0, 60.0, size=(n, 3))
+    a = verlet_lists(uav, platform, 9.0, threaded=True)
+    b = verlet_lists(uav, platform, 9.0, threaded=False)
+    for u, v in zip(a, b, strict=True):
+        np.testing.assert_array_equal(u, v)
+    assert all(len(u) > 100 for u in a)
+
+
+# 1: as built (UAVs high above the platforms: wider lists for their gaps); 4: wider lists for
+# every kind; 400: every pair beyond the widest list, so all pairs
+@pytest.mark.parametrize("spread", [1.0, 4.0, 400.0])
+def test_listed_diagnostic_gaps_equal_all_pairs(spread):
+    """Without a cut and n > 64 each sample's pair gaps come from cell lists that provably
+    hold the smallest: the same numbers as the all-pairs diagnostics, bit for bit."""
+    from uavland.model.kernels.gaps import _diagnostics
+
+    sc = uavland.scenarios.random(70, 3, seed=2)
+    k = Kernels(sc.params, "exact")
+    x0 = sc.initial_state()
+    rng = np.random.default_rng(6)
+    Y = np.stack([x0 + rng.normal(0.0, 0.3, x0.size) for _ in range(3)])
+    if spread > 1.0:  # stretch the horizontal positions about the origin (all pairs > 50 m)
+        Y = Y.reshape(3, 70, 4, 3)
+        Y[:, :, ::2, :2] *= spread
+        Y = Y.reshape(3, -1)
+    got = k.diagnostics(Y)
+    want = _diagnostics(Y, k.n, k.code, k.delta, *k._args, k._all, k.cut, k._all_cross)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+    assert np.all(np.isfinite(got[3][:, [2, 5, 6]]))
+
+
+def test_fast_body_fields_match_the_body_field():
+    """The threaded RHS's wall and obstacle sums (vectorised obstacle loop, branch-free walls):
+    the same A and force as _body_field, to rounding, for UAV and platform rows near walls
+    and obstacles, whatever block of rows a call covers."""
+    from uavland.model.kernels.forces import _body_field, _body_fields_fast
+
+    rng = np.random.default_rng(9)
+    n, q = 40, 13
+    eta = np.array([300.0, 200.0, 120.0])
+    oc = rng.uniform(40.0, 160.0, (q, 3))
+    ro = rng.uniform(5.0, 15.0, q)
+    x = rng.uniform(-1.0, 1.0, 12 * n)
+    for i in range(n):
+        for off in (0, 6):
+            while True:
+                p = rng.uniform([2.0, 2.0, 2.0], eta - 2.0)
+                if np.min(np.linalg.norm(oc - p, axis=1) - ro) > 2.0:
+                    break
+            x[12 * i + off : 12 * i + off + 3] = p
+    rp, rv = np.full(n, 1.0), np.full(n, 1.5)
+    be, ga = rng.uniform(0.5, 3.0, (n, 6)), rng.uniform(0.5, 3.0, (n, 6))
+    al, vs = rng.uniform(0.5, 3.0, (n, q)), rng.uniform(0.5, 3.0, (n, q))
+    G = rng.uniform(1.0, 1e4, 2 * n)
+    centres = tuple(oc[:, k].copy() for k in range(3))
+    got = np.full((2 * n, 4), np.nan)
+    for r0, r1 in ((0, 7), (7, 2 * n)):
+        _body_fields_fast(x, n, r0, r1, rp, rv, eta, *centres, ro, be, ga, al, vs, G, got)
+    for row in range(2 * n):
+        i, body = row % n, row // n
+        args = (
+            (rp[i], eta, oc, ro, be[i], al[i]) if body == 0 else (rv[i], eta, oc, ro, ga[i], vs[i])
+        )
+        want = np.array(_body_field(x, 12 * i + 6 * body, *args, G[row], False)[:4])
+        assert np.max(np.abs(got[row] - want)) <= ROUNDING * np.max(np.abs(want)), row

@@ -55,6 +55,9 @@ EVENT_SKIN = 10.0  # metres of Verlet skin for the event's pair list
 # Kernels.event_gap answers EVENT_GAP_CAP without the gap kernel while it provably is that; this
 # much of the margin (metres) is kept back, far above the rounding of a gap (~1e-13 m)
 EVENT_CLEAR_SLACK = 1e-6
+# Kernels.diagnostics without a cut (n > 64) takes each sample's pair gaps from a cell list of
+# the centres closer than this (metres) where that provably holds the smallest gap
+DIAG_GAP_RADIUS = 50.0
 
 
 @dataclass
@@ -227,7 +230,7 @@ class Kernels:
         if held is not None and moved(x, held[1]) < (0.5 * skin) ** 2:
             return held[0], False
         blocks = x.reshape(self.n, 4, 3)
-        lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin)
+        lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin, bool(self.threaded))
         self._verlet_lists[key] = (lists, x.copy())
         return lists, True
 
@@ -453,6 +456,8 @@ class Kernels:
         :func:`uavland.feasibility.commanded_acceleration` (bit for bit) where that takes
         sampled.law_rows: all pairs, not threaded; else None."""
         Y = np.ascontiguousarray(Y, dtype=float)
+        if self._all is not None and self.n > 64:
+            return self._diagnostics_listed(Y)
         if self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
             *out, accel = _diagnostics(*head, self._all, self.cut, self._all_cross)
@@ -469,6 +474,46 @@ class Kernels:
             for lst, v in zip(out, r[:4], strict=True):
                 lst.append(v)
         return (*(np.concatenate(v) for v in out), None)
+
+    def _diagnostics_listed(self, Y: np.ndarray):
+        """:meth:`diagnostics` without a cut for n > 64: L, its rate and the force from every
+        pair, as before, but each sample's pair gaps (UAV pairs, platform pairs, UAV i -
+        platform j) from cell lists instead of all O(n^2) pairs: of the centres closer than
+        r = DIAG_GAP_RADIUS, then 2 r, 4 r, 8 r for a kind not yet settled, then all pairs.
+        Exact: a pair left out of a list of radius r has its centres at least r apart, so its
+        gap is at least r - (largest radius sum); a kind is settled once its smallest listed
+        gap is below that bound (less EVENT_CLEAR_SLACK). The same numbers as the all-pairs
+        loop (a minimum is exact)."""
+        n = self.n
+        no_gain = np.zeros((0, 2))
+        slack = self._max_reach + EVENT_CLEAR_SLACK
+        kinds = (2, 5, 6)  # uav_uav, platform_platform, uav_platform (metrics.CLEARANCE_KINDS)
+        out = [[], [], [], []]
+        for x in Y:
+            blocks = x.reshape(n, 4, 3)
+            radius = DIAG_GAP_RADIUS
+            uu, vv, cross = verlet_lists(blocks[:, 0], blocks[:, 2], radius, False)
+            listed = (uu, no_gain, vv, no_gain, *self._all[4:])  # force: the ZETA_T/PSI_T loop
+            head = (x[None, :], n, self.code, self.delta, *self._args)
+            r = _diagnostics(*head, listed, self.cut, cross)
+            gaps = r[3][0]
+            open_kinds = [k for k in kinds if gaps[k] > radius - slack]
+            while open_kinds:
+                if radius < 8 * DIAG_GAP_RADIUS:
+                    radius *= 2
+                    lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius, False)
+                else:  # all pairs: every kind settles
+                    radius = np.inf
+                    lists = (self._all[UAV], self._all[PLATFORM], self._all_cross)
+                wider = _gaps(x, n, *self._gap_args(), *lists)
+                bound = radius - slack
+                for k in list(open_kinds):
+                    if wider[k] <= bound or radius == np.inf:
+                        gaps[k] = wider[k]
+                        open_kinds.remove(k)
+            for lst, v in zip(out, r, strict=True):
+                lst.append(v)
+        return tuple(np.concatenate(v) for v in out)
 
 
 def compiled_model(params: Params, law, interaction_radius: float | None = None) -> Kernels | None:

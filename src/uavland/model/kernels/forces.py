@@ -87,6 +87,71 @@ def _pair_forces_all(x, n, law, body, radius, gain, gainT, G, A, f, parts):
     parts[4 + 3 * body] += total
 
 
+# From ROW_SUM_MIN_N pairs the all-pairs terms are summed body by body (_pair_forces_rows)
+ROW_SUM_MIN_N = 64
+_VECTOR = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+
+
+@nb.njit(**_VECTOR)
+def _row_terms(px, py, pz, radius, grow, gtrow, G, i, j0, j1, law):
+    """Body i's pair terms against the bodies j0 <= j < j1 (not i), as sums that the compiler
+    vectorises (reads only): (sum_j c_ij phi_ij, the three components of its force share).
+    grow[j] = c_ij, gtrow[j] = c_ji. The terms are those of :func:`_pair_forces_all`."""
+    xi, yi, zi, ri, Gi = px[i], py[i], pz[i], radius[i], G[i]
+    a = 0.0
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for j in range(j0, j1):
+        d0 = xi - px[j]
+        d1 = yi - py[j]
+        d2 = zi - pz[j]
+        reach = ri + radius[j]
+        M = 0.5 * (d0 * d0 + d1 * d1 + d2 * d2 - reach * reach)
+        phi = 1.0 / M
+        dphi = -phi * phi
+        cij = grow[j]
+        a += cij * phi
+        bij = cij * Gi * dphi
+        if law == 0:
+            w = bij + gtrow[j] * G[j] * dphi
+        else:
+            w = 2.0 * bij
+        s0 += w * d0
+        s1 += w * d1
+        s2 += w * d2
+    return a, s0, s1, s2
+
+
+@nb.njit(**_VECTOR)
+def _pair_forces_rows(x, n, law, body, radius, gain, gainT, G, A, f, parts):
+    """:func:`_pair_forces_all` as one sum per body over all the others: twice the terms
+    (each pair is evaluated from both ends), but in loops the compiler vectorises (no scatter
+    into the partner's sums), ~1.7x faster at n = 1000. Equal to it to rounding (the order of
+    the additions differs); used from ROW_SUM_MIN_N pairs, so Table I keeps its bits."""
+    off = 6 * body
+    row = n * body
+    px = np.empty(n)
+    py = np.empty(n)
+    pz = np.empty(n)
+    for i in range(n):
+        px[i] = x[12 * i + off]
+        py[i] = x[12 * i + off + 1]
+        pz[i] = x[12 * i + off + 2]
+    total = 0.0
+    for i in range(n):
+        gi = gain[i]
+        gti = gainT[i]
+        a1, x1, y1, z1 = _row_terms(px, py, pz, radius, gi, gti, G, i, 0, i, law)
+        a2, x2, y2, z2 = _row_terms(px, py, pz, radius, gi, gti, G, i, i + 1, n, law)
+        A[i] += a1 + a2
+        total += G[i] * (a1 + a2)
+        f[row + i, 0] += x1 + x2
+        f[row + i, 1] += y1 + y2
+        f[row + i, 2] += z1 + z2
+    parts[4 + 3 * body] += total
+
+
 @_jit
 def _pair_forces(x, n, law, body, radius, pl, cut, G, A, f, parts):
     """Pair terms of one kind (body 0: UAVs with zeta, 1: platforms with psi), in place.
@@ -289,6 +354,54 @@ def _body_field(x, base, r, eta, oc, ro, wall_gain, obstacle_gain, G, with_parts
     return A, f0, f1, f2, wall_share, obstacle_share
 
 
+@nb.njit(**_VECTOR)
+def _body_fields_fast(x, n, r0, r1, rp, rv, eta, ocx, ocy, ocz, ro, be, ga, al, vs, G, out):
+    """(A, f0, f1, f2) of :func:`_body_field` (no shares of L) for the body rows r0 <= row < r1
+    (row < n: UAV row, else platform row - n) into out (2 n, 4), with the obstacle sum in a
+    loop the compiler vectorises (obstacle centres as three arrays ocx, ocy, ocz (q,)) and
+    the walls without branches. Equal to it to rounding (another order of additions); each
+    row's numbers do not depend on r0, r1. The threaded RHS's, one call per block of rows
+    (not inlined: it keeps its own fastmath flags; numba would give it the caller's)."""
+    for row in range(r0, r1):
+        i = row % n
+        if row < n:
+            base, r, wg, og = 12 * i, rp[i], be[i], al[i]
+        else:
+            base, r, wg, og = 12 * i + 6, rv[i], ga[i], vs[i]
+        Gi = G[row]
+        p0 = x[base]
+        p1 = x[base + 1]
+        p2 = x[base + 2]
+        A = 0.0
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        for o in range(ocx.shape[0]):
+            c = og[o]
+            t0 = p0 - ocx[o]
+            t1 = p1 - ocy[o]
+            t2 = p2 - ocz[o]
+            reach = r + ro[o]
+            inv = 1.0 / (0.5 * (t0 * t0 + t1 * t1 + t2 * t2 - reach * reach))
+            A += c * inv
+            w = c * Gi * inv * inv
+            f0 -= w * t0
+            f1 -= w * t1
+            f2 -= w * t2
+        # walls: H = x_a - r (gain wg[a]) and eta_a - x_a - r (gain wg[a + 3])
+        l0 = 1.0 / (p0 - r)
+        l1 = 1.0 / (p1 - r)
+        l2 = 1.0 / (p2 - r)
+        h0 = 1.0 / (eta[0] - p0 - r)
+        h1 = 1.0 / (eta[1] - p1 - r)
+        h2 = 1.0 / (eta[2] - p2 - r)
+        A += wg[0] * l0 + wg[1] * l1 + wg[2] * l2 + wg[3] * h0 + wg[4] * h1 + wg[5] * h2
+        out[row, 0] = A
+        out[row, 1] = f0 - Gi * (wg[0] * l0 * l0 - wg[3] * h0 * h0)
+        out[row, 2] = f1 - Gi * (wg[1] * l1 * l1 - wg[4] * h1 * h1)
+        out[row, 3] = f2 - Gi * (wg[2] * l2 * l2 - wg[5] * h2 * h2)
+
+
 @_inline
 def _owner_force(x, i, n, law, e, d, Ap, Av, f):
     """Adds the G-gradient terms of pair i (weights 1 + A) to f[i] and f[n + i]."""
@@ -343,8 +456,12 @@ def _force_parts(
             parts[3 + 3 * body] += os
     # pairs (eq. 12, 13): term ij is zeta_ij Gp_i phi(Mp_ij), owned by i
     if cut[1] <= 0.0:  # no cut: every pair interacts (the paper); ZETA_T, PSI_T: gain^T
-        _pair_forces_all(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts)
-        _pair_forces_all(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts)
+        if n >= ROW_SUM_MIN_N:
+            _pair_forces_rows(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts)
+            _pair_forces_rows(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts)
+        else:
+            _pair_forces_all(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts)
+            _pair_forces_all(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts)
     else:
         _pair_forces(x, n, law, 0, rp, pairs, cut, Gp, Ap, f, parts)
         _pair_forces(x, n, law, 1, rv, pairs, cut, Gv, Av, f, parts)
