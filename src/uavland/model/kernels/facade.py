@@ -488,7 +488,7 @@ class Kernels:
         no_gain = np.zeros((0, 2))
         slack = self._max_reach + EVENT_CLEAR_SLACK
         kinds = (2, 5, 6)  # uav_uav, platform_platform, uav_platform (metrics.CLEARANCE_KINDS)
-        out = [[], [], [], []]
+        out = [[], [], [], [], []]
         for x in Y:
             blocks = x.reshape(n, 4, 3)
             radius = DIAG_GAP_RADIUS
@@ -513,7 +513,10 @@ class Kernels:
                         open_kinds.remove(k)
             for lst, v in zip(out, r, strict=True):
                 lst.append(v)
-        return tuple(np.concatenate(v) for v in out)
+        *head, accel = (np.concatenate(v) for v in out)  # the force is every pair's: as law_rows
+        if self.planar:
+            accel[:, n:, 2] = 0.0
+        return (*head, accel)
 
 
 def compiled_model(params: Params, law, interaction_radius: float | None = None) -> Kernels | None:
