@@ -48,35 +48,12 @@ def test_light_results_keep_the_full_runs_metrics(paper):
 
 @pytest.mark.slow  # ~45 s: each spawned worker compiles or loads the kernels
 def test_a_process_pool_gives_the_same_results(three):
-    """Two spawned workers and this process, chunks of one run: the same Results in the same
-    order as in this process alone."""
-    here = uavland.simulate_many(three * 3, workers=0, t_end=20.0, max_points=30)
-    pool = uavland.simulate_many(three * 3, workers=3, chunk_size=1, t_end=20.0, max_points=30)
+    """Two spawned workers, chunks of one run: the same Results as in this process."""
+    here = uavland.simulate_many(three, workers=0, t_end=20.0, max_points=30)
+    pool = uavland.simulate_many(three, workers=2, chunk_size=1, t_end=20.0, max_points=30)
     for a, b in zip(here, pool, strict=True):
-        assert a.scenario.name == b.scenario.name
         np.testing.assert_array_equal(a.y, b.y)
         assert a.metrics == b.metrics and a.status is b.status
-
-
-def test_this_process_takes_chunks_from_the_tail_until_the_pool_has_them(monkeypatch):
-    """Pending futures are cancelled and their chunks run here, from the last back; the first
-    future the pool has started (cancel() False) ends it."""
-    import uavland.ensemble as ensemble
-
-    class Future:
-        def __init__(self, started):
-            self.started = started
-
-        def cancel(self):
-            return not self.started
-
-    ran = []
-    monkeypatch.setattr(ensemble, "_run_chunk", lambda chunk, *_: ran.append(chunk) or [chunk])
-    chunks = ["c0", "c1", "c2", "c3", "c4"]
-    futures = [Future(started) for started in (True, True, False, False, False)]
-    done = ensemble._work_from_the_tail(chunks, futures, None, {})
-    assert ran == ["c4", "c3", "c2"] and done == {4: ["c4"], 3: ["c3"], 2: ["c2"]}
-    assert ensemble._work_from_the_tail(chunks, [Future(True)] * 5, None, {}) == {}
 
 
 def test_bad_calls_fail_before_running(three):

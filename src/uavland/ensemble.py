@@ -1,11 +1,9 @@
 """simulate_many(scenarios, ...) -> list[Result]: many independent small runs in few calls.
 
 The runs are split into chunks (about four per worker) and each chunk is simulated by one
-call in a worker: ``workers - 1`` spawned processes (``concurrent.futures.ProcessPoolExecutor``)
-and the calling process itself, which takes chunks from the end of the list while the pool
-has not started them (``workers`` 0 or 1 runs everything in this process). So a run costs no
-task of its own, and the 1-3 s a spawned worker needs to start (it imports uavland and loads
-the numba cache) are spent working here. Inside a worker every run is
+call in a worker process (``concurrent.futures.ProcessPoolExecutor``, spawned; ``workers=0``
+runs them in this process), so a run costs no task of its own; a pool costs about a second
+to start (each worker imports uavland and loads the numba cache). Inside a worker every run is
 :func:`uavland.simulate` with the same options and the back-end ``solver`` (default ``"cvode"``,
 simulate's own: on small scenarios CVODE calls compiled callbacks and a run makes no Python
 call per step, see :mod:`uavland.backends.cvode_jit`; ``"radau-jit"`` is the compiled Radau),
@@ -110,8 +108,7 @@ def simulate_many(
     :func:`uavland.simulate` (t_end, law, rtol, atol, landing, interaction_radius ...; not
     ``progress``, ``t_eval`` or ``throw``), the same for every run. solver: the back-end
     (default ``"cvode"``, simulate's default, so each run is the Result simulate gives).
-    workers: processes, this one included (default ``os.cpu_count()``; 0 or 1 runs
-    everything in this process);
+    workers: processes (default ``os.cpu_count()``; 0 runs everything in this process);
     chunk_size: runs per call into a worker (default: about four chunks per worker).
     max_points: the light Results of the module docstring (None: full Results). A failed run
     is a Result with its status, as from simulate; an option simulate does not take is a
@@ -141,28 +138,12 @@ def simulate_many(
 
     get_backend(solver)  # an unknown name fails here, before any process starts
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if workers <= 1 or len(items) == 1:
+    if workers <= 0 or len(items) == 1:
         return _run_chunk(items, max_points, options)
     size = chunk_size or max(1, math.ceil(len(items) / (4 * workers)))
     chunks = [items[k : k + size] for k in range(0, len(items), size)]
     # spawn, not fork: a forked child of a process whose numba runs OpenMP threads aborts
     context = multiprocessing.get_context("spawn")
-    spawned = min(workers - 1, len(chunks))  # this process is the last worker
-    with ProcessPoolExecutor(max_workers=spawned, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context) as pool:
         futures = [pool.submit(_run_chunk, chunk, max_points, options) for chunk in chunks]
-        done = _work_from_the_tail(chunks, futures, max_points, options)
-        ordered = (done[k] if k in done else future.result() for k, future in enumerate(futures))
-        return [result for chunk in ordered for result in chunk]
-
-
-def _work_from_the_tail(chunks, futures, max_points, options) -> dict[int, list[Result]]:
-    """Run chunks in this process, from the last one back, while the pool has not started
-    them (a pending future is cancelled and its chunk run here): the spawned workers need
-    about a second each to start, this process is already warm. Returns {chunk index:
-    Results} of the chunks run here."""
-    done: dict[int, list[Result]] = {}
-    for k in range(len(chunks) - 1, -1, -1):
-        if not futures[k].cancel():  # running or finished in a worker: the rest are too
-            break
-        done[k] = _run_chunk(chunks[k], max_points, options)
-    return done
+        return [result for future in futures for result in future.result()]
