@@ -75,7 +75,7 @@ class TrajectoryDiagnostics(NamedTuple):
     breakdown: dict[str, np.ndarray]  # part of L -> (T,)
     clearance: dict[str, np.ndarray]  # kind -> (T,) smallest gap (m), NaN if nothing to measure
     # (T, 2 n, 3) the law's commanded acceleration, m/s^2, when the compiled diagnostics give
-    # it (feasibility.commanded_acceleration's values, bit for bit); else None
+    # it (feasibility.commanded_acceleration's values, to rounding); else None
     accel: np.ndarray | None = None
 
 

@@ -230,7 +230,7 @@ def simulate(
 
 def _commanded(y, params, control, interaction_radius, model, diag, sampled) -> np.ndarray:
     """The commanded accelerations (T, 2 n, 3) of the run: the sampled loop's, else those the
-    compiled diagnostics computed with L (the same bits), else computed here."""
+    compiled diagnostics computed with L (the same values to rounding), else computed here."""
     if sampled is not None:
         return sampled.accel
     if diag.accel is not None:

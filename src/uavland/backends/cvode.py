@@ -70,8 +70,6 @@ __all__ = [
     "compiled_applies",
 ]
 
-_ROOT_RETURN = 2  # CV_ROOT_RETURN
-
 # CVODE is run at TOL_SCALE times the requested rtol and atol. Its BDF controls the local
 # error like scipy's Radau, but its global error on Table I is larger: measured against the
 # tight reference (tests/data/regression_table1.json) the worst state error is up to 32
@@ -173,8 +171,7 @@ def integrate_cvode(
             "avoid_other_platforms) with scikit-sundae's SUNDIALS libraries found"
         )
     if fits and compiled is not False:
-        scale = TOL_SCALE
-        cr = cvode_jit.run_one_call(model, x0, t_end, rtol * scale, atol * scale, progress)
+        cr = cvode_jit.run_one_call(model, x0, t_end, rtol * TOL_SCALE, atol * TOL_SCALE, progress)
         failure = "" if cr.flag >= 0 else cvode_jit.flag_message(cr.flag)
         run = _one_call_run(cr.t, cr.y, failure, cr.flag == cvode_jit.CV_ROOT_RETURN)
         return _output(run, model, cr.nfev, cr.njev, "cvode-dense")
@@ -288,7 +285,7 @@ def _solve_step_by_step(solver, model, x0, t_end, save: SaveAt, progress) -> dic
             success, message = False, f"non-finite state at t = {t_now:.6g}"
             break
         steps += 1
-        hit = out.status == _ROOT_RETURN
+        hit = out.status == cvode_jit.CV_ROOT_RETURN
         rec.step(t_prev, t_now, y, interpolate, stopped=hit)
         if keep_steps:
             steps_t.append(t_now)

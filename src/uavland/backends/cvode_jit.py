@@ -10,10 +10,11 @@ call from Python into compiled code. The solver and its settings are scikit-sund
 -1, stop time t_end, every step recorded; ``TOL_SCALE`` as in ``cvode``), so both paths take
 the same steps and give the same bits (tested).
 
-Used by ``solver="cvode"`` (and "cvode-dense") whenever the one-call path applies (no
-``progress``, ``t_eval`` or ``max_points``; n <= FAST_PATH_MAX_N) and the model is one the
-callbacks run (:func:`supported`: all pairs, no attraction shaping, no threads, the paper's
-6-slot pair list); otherwise those back-ends keep scikit-sundae. :func:`available` is False
+Used by ``solver="cvode"`` (and "cvode-dense") for a run that keeps every step (no ``t_eval``
+or ``max_points``; with ``progress`` the loop returns to Python every PROGRESS_CHUNK steps) on
+a model the callbacks run (``cvode.compiled_applies``: n <= COMPILED_MAX_N and
+:func:`supported`: all pairs, no attraction shaping, no threads, the paper's 6-slot pair
+list); otherwise those back-ends keep scikit-sundae. :func:`available` is False
 (and scikit-sundae is used) when the shared libraries cannot be found, e.g. a scikit-sundae
 build that links SUNDIALS statically.
 """
@@ -41,7 +42,7 @@ CV_BDF = 2
 PROGRESS_CHUNK = 64  # steps per compiled call when progress is reported (as radau-jit)
 _ALL_STEPS = 2**62
 MAX_NUM_STEPS = 1_000_000  # CVodeSetMaxNumSteps, on both paths (backends/cvode.py)
-CV_TSTOP_RETURN, CV_ROOT_RETURN = 1, 2
+CV_ROOT_RETURN = 2  # CVode's return flag at a root (1: the stop time; < 0: a failure)
 _LIBS = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "cvode")
 _c_int, _c_long, _c_double = ctypes.c_int, ctypes.c_long, ctypes.c_double
 _c_void_p = ctypes.c_void_p
@@ -213,10 +214,10 @@ def run_one_call(
     gap_lists = (every, every, model._all_cross)
     delta = np.ascontiguousarray(model.delta, dtype=float)
     jwork = np.zeros((m, m))
+    # head, table and the arrays they point to are locals: alive until CVODE is freed below
     head, table = cvode_calls.model_table(
         model.n, code, delta, arrs, pairs, cut, gap_lists, jwork, model.planar, lib.offsets
     )
-    keep_alive = (delta, arrs, pairs, cut, gap_lists, jwork, table)  # noqa: F841
     ctx, mem = _c_void_p(), _c_void_p()
     yy = A = LS = None
     check = lib.check

@@ -32,6 +32,7 @@ from numba.extending import intrinsic
 
 from uavland.model.kernels import _jit as jit_setup
 from uavland.model.kernels._jit import _inline, _jit
+from uavland.model.kernels.facade import EVENT_GAP_CAP
 from uavland.model.kernels.forces import _rhs_into
 from uavland.model.kernels.gaps import _min_gap
 from uavland.model.kernels.jacobian import _dense_jac_into
@@ -52,7 +53,6 @@ __all__ = [
 jit_setup.use_keyed_cache()
 
 CV_ONE_STEP = 2  # CVode's itask: return after each internal step
-EVENT_GAP_CAP = 1.0  # facade.EVENT_GAP_CAP (written out: the kernel cache key reads this file)
 
 # the head: n, law code, m = 12 n, planar flag, data offsets of N_Vector / SUNMatrix, table
 _N, _CODE, _M, _PLANAR, _NV_OFFSET, _SM_OFFSET, _TABLE = range(7)

@@ -452,17 +452,15 @@ class Kernels:
 
     def diagnostics(self, Y: np.ndarray):
         """(parts (T, 9), rate (T,), dissipation (T,), gaps (T, 8), commanded accelerations
-        (T, 2 n, 3) or None) for states Y (T, 12 n). The accelerations are those of
-        :func:`uavland.feasibility.commanded_acceleration` (bit for bit) where that takes
-        sampled.law_rows: all pairs, not threaded; else None."""
+        (T, 2 n, 3) or None) for states Y (T, 12 n). The accelerations (all pairs only; None
+        with a cut) are those of :func:`uavland.feasibility.commanded_acceleration` to
+        rounding (another specialisation of the same force kernel)."""
         Y = np.ascontiguousarray(Y, dtype=float)
         if self._all is not None and self.n > 64:
             return self._diagnostics_listed(Y)
         if self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
             *out, accel = _diagnostics(*head, self._all, self.cut, self._all_cross)
-            if self.threaded:
-                return (*out, None)
             if self.planar:
                 accel[:, self.n :, 2] = 0.0  # the held z command (law_rows' held)
             return (*out, accel)
