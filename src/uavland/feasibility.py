@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from uavland.model.control import ControlLaw, accelerations, get_law
-from uavland.model.state import unpack
+from uavland.model.state import norms, unpack
 
 __all__ = [
     "Envelope",
@@ -171,9 +171,9 @@ def envelope(result) -> Envelope:
             time_over=spent,
             limits=limits,
         )
-    acc = np.linalg.norm(result.accel, axis=-1)  # (T, 2 n)
-    speed_u = np.linalg.norm(result.uav_vel, axis=-1)
-    speed_p = np.linalg.norm(result.platform_vel, axis=-1)
+    acc = norms(result.accel)  # (T, 2 n)
+    speed_u = norms(result.uav_vel)
+    speed_p = norms(result.platform_vel)
     series = {
         "uav_accel": acc[:, :n],
         "uav_speed": speed_u,

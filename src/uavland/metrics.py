@@ -20,6 +20,7 @@ approaches the landing point asymptotically, so the gap itself reaches 0 only in
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -29,7 +30,7 @@ from scipy.optimize import brentq
 from uavland.model import potentials as pt
 from uavland.model.control import ControlLaw
 from uavland.model.params import Params
-from uavland.model.state import unpack
+from uavland.model.state import norms
 
 if TYPE_CHECKING:
     from uavland.model.kernels import Kernels
@@ -150,7 +151,7 @@ def landing_point(platform_pos: np.ndarray, params: Params) -> np.ndarray:
 
 def landing_error(uav_pos: np.ndarray, platform_pos: np.ndarray, params: Params) -> np.ndarray:
     """(..., n): distance from each UAV centre to its landing point (m)."""
-    return np.linalg.norm(uav_pos - landing_point(platform_pos, params), axis=-1)
+    return norms(uav_pos - landing_point(platform_pos, params))
 
 
 @dataclass(frozen=True)
@@ -201,12 +202,25 @@ class Metrics:
         return asdict(self)
 
 
+def _length(a: float, b: float, c: float) -> float:
+    """|(a, b, c)| in Python floats: the sum of :func:`~uavland.model.state.norms`, without
+    numpy's per-call cost (these run inside Brent's method, a few dozen times a pair)."""
+    return math.sqrt(a * a + b * b + c * c)
+
+
+def _pair_at(result, i: int, t: float) -> list[float]:
+    """Pair i's 12 state entries at time t (dense output) as Python floats (state.py order)."""
+    x = result.state_at(t)
+    return x[12 * i : 12 * i + 12].tolist()
+
+
 def _landing_margin(result, i: int, t: float) -> float:
     """<= 0 where pair i meets both landing tolerances at time t (dense output)."""
-    s = unpack(result.state_at(t))
-    point = landing_point(s.platform_pos, result.scenario.params)[i]
-    err = np.linalg.norm(s.uav_pos[i] - point) / result.landing.position_tol
-    speed = np.linalg.norm(s.uav_vel[i] - s.platform_vel[i]) / result.landing.speed_tol
+    s = _pair_at(result, i, t)
+    params = result.scenario.params
+    lift = float(params.platform_radius[i] + params.uav_radius[i])  # as landing_point
+    err = _length(s[0] - s[6], s[1] - s[7], s[2] - (s[8] + lift)) / result.landing.position_tol
+    speed = _length(s[3] - s[9], s[4] - s[10], s[5] - s[11]) / result.landing.speed_tol
     return max(err, speed) - 1.0
 
 
@@ -227,12 +241,11 @@ def _landing_time(result, i: int, landed: np.ndarray) -> float | None:
 
 def _own_gap(result, i: int, t: float) -> tuple[float, float, float]:
     """(surface gap, height of UAV centre over platform centre, relative speed) of pair i."""
-    s = unpack(result.state_at(t))
+    s = _pair_at(result, i, t)
     params = result.scenario.params
-    rel = s.uav_pos[i] - s.platform_pos[i]
-    reach = params.uav_radius[i] + params.platform_radius[i]
-    speed = np.linalg.norm(s.uav_vel[i] - s.platform_vel[i])
-    return float(np.linalg.norm(rel) - reach), float(rel[2]), float(speed)
+    reach = float(params.uav_radius[i] + params.platform_radius[i])
+    speed = _length(s[3] - s[9], s[4] - s[10], s[5] - s[11])
+    return _length(s[0] - s[6], s[1] - s[7], s[2] - s[8]) - reach, s[2] - s[8], speed
 
 
 def _touchdown(result, i: int, near: np.ndarray) -> tuple[float | None, float | None]:
@@ -319,9 +332,9 @@ def compute_metrics(result) -> Metrics:
     params = result.scenario.params
     crit = result.landing
     err = landing_error(result.uav_pos, result.platform_pos, params)
-    rel_speed = np.linalg.norm(result.uav_vel - result.platform_vel, axis=-1)
+    rel_speed = norms(result.uav_vel - result.platform_vel)
     landed = (err <= crit.position_tol) & (rel_speed <= crit.speed_tol)
-    target_dist = np.linalg.norm(result.platform_pos - params.target, axis=-1)
+    target_dist = norms(result.platform_pos - params.target)
     height_change = np.max(
         np.abs(result.platform_pos[..., 2] - result.platform_pos[0, :, 2]), axis=0
     )
@@ -335,9 +348,7 @@ def compute_metrics(result) -> Metrics:
 
     rel = result.uav_pos - result.platform_pos
     reach = params.uav_radius + params.platform_radius
-    near = (np.linalg.norm(rel, axis=-1) - reach <= crit.position_tol) & (
-        rel[..., 2] >= pt.LANDING_CAP * reach
-    )
+    near = (norms(rel) - reach <= crit.position_tol) & (rel[..., 2] >= pt.LANDING_CAP * reach)
     summary = _tracked(result)
     if summary is not None:  # a sampled run: over every control sample, recorded or not
         height_change = summary.max_height_change

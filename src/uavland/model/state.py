@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["State", "unpack", "pack", "UAV_POS", "UAV_VEL", "PLATFORM_POS", "PLATFORM_VEL"]
+__all__ = ["State", "unpack", "pack", "norms", "UAV_POS", "UAV_VEL", "PLATFORM_POS", "PLATFORM_VEL"]
 
 # Slot of each quantity in the (n, 4, 3) view.
 UAV_POS, UAV_VEL, PLATFORM_POS, PLATFORM_VEL = 0, 1, 2, 3
@@ -53,3 +53,14 @@ def pack(
 def state_index(n: int, slot: int) -> np.ndarray:
     """Flat indices (n, 3) of one slot (UAV_POS ...) in a state vector of n pairs."""
     return (np.arange(n)[:, None] * 12 + slot * 3 + np.arange(3)[None, :]).astype(np.intp)
+
+
+def norms(v: np.ndarray) -> np.ndarray:
+    """(...,) Euclidean lengths of the 3-vectors v (..., 3).
+
+    The same sum as ``np.linalg.norm(v, axis=-1)``, (v0^2 + v1^2) + v2^2, spelt out: numpy's
+    reduction over a last axis of length 3 costs about 4x more (0.2 ms against 0.05 ms for
+    (1938, 4, 3), a Table I run's accelerations).
+    """
+    v = np.asarray(v, dtype=float)
+    return np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
