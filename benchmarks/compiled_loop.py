@@ -2,7 +2,7 @@
 baselines and the earlier paths in the same process, on the same load.
 
     python benchmarks/compiled_loop.py [--runs 1000] [--repeat 5] [--baseline-repeat 3]
-                                       [--skip-baseline]
+                                       [--rounds 5] [--skip-baseline]
 
 Table I (exact law, t_end 2200, rtol 1e-8, atol 1e-10): warm whole-call ``simulate()`` and
 integration-only (``integrate`` on a prebuilt model), best of --repeat, for "cvode" (the
@@ -12,9 +12,12 @@ Radau baselines (benchmarks/baseline_vectorised.py and the loop-based benchmarks
 best of --baseline-repeat, and every whole-call ratio against each. Ensemble: ``--runs`` Table
 I variants (gains.zeta = 1 .. runs) through ``sweep.run`` (Dask processes, 2 workers: the
 ``uavland sweep`` path) and ``simulate_many`` (2 spawned workers; cvode, its default, and
-radau-jit), each including its pool start, and the pool start alone (2 runs). Prints the
-numbers and saves them to benchmarks/compiled_loop.json, with the load average before and
-after (the machine is shared).
+radau-jit), each including its pool start, and the pool start alone (2 runs). The headline
+ratio comes from --rounds interleaved rounds (one vectorised-baseline run, then the default
+``simulate()`` best of --repeat, so both arms of a round run on the same machine state; this
+VM's speed drifts by up to 2x within minutes): every round's ratio, their median and minimum.
+Prints the numbers and saves them to benchmarks/compiled_loop.json, with the load average
+before and after (the machine is shared).
 """
 
 from __future__ import annotations
@@ -107,6 +110,29 @@ def table1(repeat: int, skip_baseline: bool, baseline_repeat: int) -> dict:
     return out
 
 
+def interleaved(rounds: int, repeat: int) -> dict:
+    """The headline ratio, robust to this shared VM's drifting speed: ``rounds`` rounds, each
+    one vectorised-baseline run followed at once by the default ``simulate()`` best of
+    ``repeat``, so that both arms of a round see the same machine; the ratio of each round."""
+    sc = scenarios.paper()
+    uavland.simulate(sc)  # warm
+    per_round = []
+    for _ in range(rounds):
+        start = time.perf_counter()
+        run_vectorised_baseline(sc, 2200.0, 1e-8, 1e-10)
+        base = time.perf_counter() - start
+        best, _ = best_mean_ms(lambda: uavland.simulate(sc), repeat)
+        per_round.append({"baseline_s": round(base, 3), "simulate_ms": round(best, 2)})
+        print("round", per_round[-1], round(base * 1e3 / best, 1), flush=True)
+    ratios = sorted(r["baseline_s"] * 1e3 / r["simulate_ms"] for r in per_round)
+    return {
+        "rounds": per_round,
+        "ratios": [round(v, 1) for v in ratios],
+        "median_ratio": round(float(ratios[len(ratios) // 2]), 1),
+        "min_ratio": round(float(ratios[0]), 1),
+    }
+
+
 def ensemble(runs: int) -> dict:
     grid = sweep.grid(scenarios.paper(), {"gains.zeta": list(range(1, runs + 1))})
     items = [r.scenario for r in grid]
@@ -135,10 +161,13 @@ def main() -> None:
     parser.add_argument("--baseline-repeat", type=int, default=3)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--skip-baseline", action="store_true")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds (0: none)")
     args = parser.parse_args()
     numbers = {"load_average_before": [round(v, 2) for v in os.getloadavg()]}
     numbers["cpus"] = os.cpu_count()
     numbers["table1"] = table1(args.repeat, args.skip_baseline, args.baseline_repeat)
+    if args.rounds > 0 and not args.skip_baseline:
+        numbers["interleaved"] = interleaved(args.rounds, args.repeat)
     numbers["ensemble"] = ensemble(args.runs)
     numbers["load_average_after"] = [round(v, 2) for v in os.getloadavg()]
     print(json.dumps(numbers, indent=2))
