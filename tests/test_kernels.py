@@ -367,6 +367,51 @@ def test_row_sums_match_the_pair_loop_and_numpy(law):
         close(got[key], ref[key], max(abs(ref[key]), 1.0))
 
 
+@pytest.mark.parametrize(
+    "law, options",
+    [
+        ("exact", {}),
+        ("paper", {}),
+        ("relative", {}),
+        ("exact", {"avoid_other_platforms": True}),
+    ],
+)
+def test_threaded_row_sums_are_the_serial_bits(law, options):
+    """Without a cut, from ROWS_THREADED_MIN_N pairs and with more than one numba thread,
+    Kernels.rhs takes the row sums from threaded._pair_rows_par: each row is the serial
+    kernel's own arithmetic, so the RHS is the serial one to the last bit, on 1 or 2 threads."""
+    import numba
+
+    from uavland.model.kernels.threaded import ROWS_THREADED_MIN_N
+
+    sc = uavland.scenarios.random(ROWS_THREADED_MIN_N + 3, 3, seed=5, **options)
+    x = perturbed_state(sc, seed=6)
+    k = Kernels(sc.params, law)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        assert not k._threaded_rows()
+        serial = k.rhs(x).copy()
+        numba.set_num_threads(2)
+        assert k._threaded_rows()
+        threaded = k.rhs(x).copy()
+    finally:
+        numba.set_num_threads(before)
+    np.testing.assert_array_equal(threaded, serial)
+    ref_law = control.get_law(law)
+    r0 = control.closed_loop_rhs(x, sc.params, ref_law)
+    close(threaded, r0, np.max(np.abs(r0)))
+
+
+def test_norms_is_numpys_norm():
+    """state.norms: the same numbers as np.linalg.norm(v, axis=-1), bit for bit."""
+    from uavland.model.state import norms
+
+    v = np.random.default_rng(3).standard_normal((500, 4, 3)) * 10.0 ** np.arange(-3, 9, 3)[:, None]
+    np.testing.assert_array_equal(norms(v), np.linalg.norm(v, axis=-1))
+    assert norms(np.array([3.0, 4.0, 12.0])) == 13.0
+
+
 def test_serial_verlet_scans_give_the_threaded_lists():
     """verlet_lists(..., threaded=False) (the serial models' event lists): the same arrays."""
     from uavland.model.kernels.pairs import verlet_lists

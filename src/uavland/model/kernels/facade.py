@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from uavland.model.control import ExactGradientLaw, PaperLaw, RelativeLaw
@@ -16,7 +17,7 @@ from uavland.model.kernels.bundles import (
     cross_slots,
     pair_list,
 )
-from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into
+from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into, _rhs_into_rows
 from uavland.model.kernels.gaps import _diagnostics, _gaps, _gaps_arg, _min_gap, _min_gap_par
 from uavland.model.kernels.jacobian import _block_jac, _block_jac_par, _dense_jac_into, _force_jac
 from uavland.model.kernels.pairs import (
@@ -40,7 +41,14 @@ from uavland.model.kernels.precond import (
     block_schur_factor_par,
 )
 from uavland.model.kernels.shaping import relative_mix, shaping_blocks
-from uavland.model.kernels.threaded import PAIR_CHUNKS, PARALLEL_MIN_N, _merge_pairs, _rhs_into_par
+from uavland.model.kernels.threaded import (
+    PAIR_CHUNKS,
+    PARALLEL_MIN_N,
+    ROWS_THREADED_MIN_N,
+    _merge_pairs,
+    _pair_rows_par,
+    _rhs_into_par,
+)
 from uavland.model.params import Params
 from uavland.model.planar import law_refused
 from uavland.model.potentials import BREAKDOWN_KEYS
@@ -156,6 +164,7 @@ class Kernels:
         self._chunks = np.empty((PAIR_CHUNKS, self.n, 8)) if self.threaded else None
         self._merged = None  # the threaded RHS's one list of both kinds (see _rhs_into_par)
         self._jac_chunks = None
+        self._rows = None  # the all-pairs row sums' buffer (see _pair_rows)
 
     def _with_gains(self, uav: np.ndarray, platform: np.ndarray, cross: np.ndarray) -> tuple:
         """The pair list (slots in :mod:`~uavland.model.kernels.bundles`) with contiguous
@@ -251,11 +260,33 @@ class Kernels:
         if self.threaded:
             head = (x, out, self.n, self.code, self.delta, *self._args[:10])
             _rhs_into_par(*head, self.merged_pairs(x), self.cut, self._chunks)
+        elif self._threaded_rows():
+            rows = self._pair_rows(x, 0 if self.code == 2 else self.code)
+            head = (x, out, self.n, self.code, self.delta, *self._args)
+            _rhs_into_rows(*head, self._all, self.cut, rows)
         else:
             _rhs_into(x, out, self.n, self.code, self.delta, *self._args, self.pairs(x), self.cut)
         if self.planar:
             hold_rhs(out, self.n)
         return out
+
+    def _threaded_rows(self) -> bool:
+        """Whether :meth:`rhs` takes the all-pairs row sums from numba's threads: no cut, from
+        ``ROWS_THREADED_MIN_N`` pairs, and more than one numba thread (``simulate_many``'s
+        workers run on one)."""
+        return self._all is not None and self.n >= ROWS_THREADED_MIN_N and nb.get_num_threads() > 1
+
+    def _pair_rows(self, x: np.ndarray, code: int) -> np.ndarray:
+        """Both kinds' all-pairs row sums at x (2, n, 4) on numba's threads (read-only view,
+        the type of ``forces.NO_ROWS``: the serial kernels take it as their ``rows``)."""
+        if self._rows is None:
+            self._rows = np.empty((2, self.n, 4))
+        a = self._args
+        _pair_rows_par(x, self.n, code, a.uav_radius, a.platform_radius, a.target, a.zeta,
+                       a.psi, self._all, self._rows)  # fmt: skip
+        view = self._rows.view()
+        view.flags.writeable = False
+        return view
 
     def bound(self):
         """(rhs(x, out), jacobian(x, J), event_gap(x)) with every constant argument bound.

@@ -89,6 +89,10 @@ def _pair_forces_all(x, n, law, body, radius, gain, gainT, G, A, f, parts):
 
 # From ROW_SUM_MIN_N pairs the all-pairs terms are summed body by body (_pair_forces_rows)
 ROW_SUM_MIN_N = 64
+# "no precomputed row sums" for _force_parts (a read-only constant inside the kernels; a
+# caller's own rows, made read-only, have the same type: one specialisation)
+NO_ROWS = np.zeros((2, 0, 4))
+NO_ROWS.flags.writeable = False
 _VECTOR = dict(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
 
 
@@ -124,32 +128,57 @@ def _row_terms(px, py, pz, radius, grow, gtrow, G, i, j0, j1, law):
 
 
 @nb.njit(**_VECTOR)
+def _body_coords(x, n, body):
+    """(3, n) the positions of one kind of body (0: UAVs, 1: platforms) as three rows."""
+    out = np.empty((3, n))
+    off = 6 * body
+    for i in range(n):
+        out[0, i] = x[12 * i + off]
+        out[1, i] = x[12 * i + off + 1]
+        out[2, i] = x[12 * i + off + 2]
+    return out
+
+
+@nb.njit(**_VECTOR)
+def _pair_row(p, radius, grow, gtrow, G, i, law, out):
+    """out (4,) = body i's all-pairs row sums (sum_j c_ij phi_ij, its force share (3,)); p the
+    (3, n) positions of its kind (:func:`_body_coords`), grow[j] = c_ij, gtrow[j] = c_ji."""
+    n = p.shape[1]
+    px, py, pz = p[0], p[1], p[2]
+    a1, x1, y1, z1 = _row_terms(px, py, pz, radius, grow, gtrow, G, i, 0, i, law)
+    a2, x2, y2, z2 = _row_terms(px, py, pz, radius, grow, gtrow, G, i, i + 1, n, law)
+    out[0] = a1 + a2
+    out[1] = x1 + x2
+    out[2] = y1 + y2
+    out[3] = z1 + z2
+
+
+@nb.njit(**_VECTOR)
+def _add_pair_rows(rows, n, body, G, A, f, parts):
+    """Adds one kind's row sums rows (n, 4) (:func:`_pair_row`) to A, f and L's parts."""
+    off = n * body
+    total = 0.0
+    for i in range(n):
+        A[i] += rows[i, 0]
+        total += G[i] * rows[i, 0]
+        f[off + i, 0] += rows[i, 1]
+        f[off + i, 1] += rows[i, 2]
+        f[off + i, 2] += rows[i, 3]
+    parts[4 + 3 * body] += total
+
+
+@nb.njit(**_VECTOR)
 def _pair_forces_rows(x, n, law, body, radius, gain, gainT, G, A, f, parts):
     """:func:`_pair_forces_all` as one sum per body over all the others: twice the terms
     (each pair is evaluated from both ends), but in loops the compiler vectorises (no scatter
     into the partner's sums), ~1.7x faster at n = 1000. Equal to it to rounding (the order of
-    the additions differs); used from ROW_SUM_MIN_N pairs, so Table I keeps its bits."""
-    off = 6 * body
-    row = n * body
-    px = np.empty(n)
-    py = np.empty(n)
-    pz = np.empty(n)
+    the additions differs); used from ROW_SUM_MIN_N pairs, so Table I keeps its bits. The rows
+    are independent: ``threaded._pair_rows_par`` computes the same ones on numba's threads."""
+    p = _body_coords(x, n, body)
+    rows = np.empty((n, 4))
     for i in range(n):
-        px[i] = x[12 * i + off]
-        py[i] = x[12 * i + off + 1]
-        pz[i] = x[12 * i + off + 2]
-    total = 0.0
-    for i in range(n):
-        gi = gain[i]
-        gti = gainT[i]
-        a1, x1, y1, z1 = _row_terms(px, py, pz, radius, gi, gti, G, i, 0, i, law)
-        a2, x2, y2, z2 = _row_terms(px, py, pz, radius, gi, gti, G, i, i + 1, n, law)
-        A[i] += a1 + a2
-        total += G[i] * (a1 + a2)
-        f[row + i, 0] += x1 + x2
-        f[row + i, 1] += y1 + y2
-        f[row + i, 2] += z1 + z2
-    parts[4 + 3 * body] += total
+        _pair_row(p, radius, gain[i], gainT[i], G, i, law, rows[i])
+    _add_pair_rows(rows, n, body, G, A, f, parts)
 
 
 @_jit
@@ -261,8 +290,9 @@ def _force(x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, ps
     ``cut`` = (R_in^2, R^2), both <= 0 for no cut.
     """
     return _force_parts(
-        x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, True
-    )
+        x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, True,
+        NO_ROWS,
+    )  # fmt: skip
 
 
 @_inline
@@ -417,10 +447,13 @@ def _owner_force(x, i, n, law, e, d, Ap, Av, f):
 
 @_jit
 def _force_parts(
-    x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts
-):
+    x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts,
+    rows,
+):  # fmt: skip
     """:func:`_force`; with_parts False skips the wall and obstacle shares of L's parts (a
-    division per term the RHS does not need; f is bitwise the same either way)."""
+    division per term the RHS does not need; f is bitwise the same either way). rows (2, n, 4):
+    the all-pairs row sums of both kinds when already computed (``threaded._pair_rows_par``,
+    the same numbers as :func:`_pair_row`'s), else :data:`NO_ROWS` (shape (2, 0, 4))."""
     f = np.zeros((2 * n, 3))
     parts = np.zeros(9)
     Ap = np.zeros(n)
@@ -456,7 +489,10 @@ def _force_parts(
             parts[3 + 3 * body] += os
     # pairs (eq. 12, 13): term ij is zeta_ij Gp_i phi(Mp_ij), owned by i
     if cut[1] <= 0.0:  # no cut: every pair interacts (the paper); ZETA_T, PSI_T: gain^T
-        if n >= ROW_SUM_MIN_N:
+        if n >= ROW_SUM_MIN_N and rows.shape[1] == n:
+            _add_pair_rows(rows[0], n, 0, Gp, Ap, f, parts)
+            _add_pair_rows(rows[1], n, 1, Gv, Av, f, parts)
+        elif n >= ROW_SUM_MIN_N:
             _pair_forces_rows(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts)
             _pair_forces_rows(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts)
         else:
@@ -517,10 +553,20 @@ def _relative_kinetic(x, n, parts):
 
 @_jit
 def _rhs_into(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut):
+    _rhs_into_rows(
+        x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, NO_ROWS
+    )
+
+
+@_jit
+def _rhs_into_rows(
+    x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, rows
+):
+    """:func:`_rhs_into` with the all-pairs row sums given (see :func:`_force_parts`)."""
     relative = law == 2
     law = 0 if relative else law  # the relative law is assembled from the exact gradient
     f, _ = _force_parts(
-        x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False
+        x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False, rows
     )
     for i in range(n):
         if relative:

@@ -35,6 +35,7 @@ from uavland.model.kernels import tracking as tr
 from uavland.model.kernels._jit import _inline, _jit
 from uavland.model.kernels.bundles import PLATFORM, UAV
 from uavland.model.kernels.forces import (
+    NO_ROWS,
     _force_parts,
     _relative_kinetic,
     _rhs_row,
@@ -325,7 +326,7 @@ def _law(x, n, code, args, pairs, cut, delta, xdot, out, held):
     relative = code == 2
     f, parts = _force_parts(
         x, n, 0 if relative else code, args[0], args[1], args[2], args[3], args[4], args[5],
-        args[6], args[7], args[8], args[9], args[10], args[11], pairs, cut, True,
+        args[6], args[7], args[8], args[9], args[10], args[11], pairs, cut, True, NO_ROWS,
     )  # fmt: skip
     for i in range(n):
         if relative:

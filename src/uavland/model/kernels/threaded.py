@@ -6,13 +6,15 @@ import numba as nb
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit, _pjit
-from uavland.model.kernels.bundles import merged_cross
+from uavland.model.kernels.bundles import PSI_T, ZETA_T, merged_cross
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.forces import (
+    _body_coords,
     _body_fields_fast,
     _cross_term,
     _owner_force,
     _owner_terms,
+    _pair_row,
     _rhs_row,
     _rhs_row_relative,
 )
@@ -27,7 +29,9 @@ PAIR_CHUNKS = 4
 # The threaded RHS is used with an interaction radius from this many pairs (below it the
 # threads' start-up, ~10 us a parallel loop, is a large part of an RHS call).
 PARALLEL_MIN_N = 1000
-FIELD_BLOCKS = 16  # blocks of body rows of the threaded RHS's wall and obstacle sums
+FIELD_BLOCKS = 16
+# Without a cut, Kernels.rhs sums the all-pairs rows on the threads from this many pairs
+ROWS_THREADED_MIN_N = 256  # blocks of body rows of the threaded RHS's wall and obstacle sums
 
 
 @_inline
@@ -200,3 +204,29 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
             _rhs_row_relative(x, out, i, n, delta, f)
         else:
             _rhs_row(x, out, i, n, delta, f)
+
+
+# -- the all-pairs row sums on numba's threads (no cut, from forces.ROW_SUM_MIN_N pairs) --------
+@_pjit
+def _pair_rows_par(x, n, law, rp, rv, tgt, zeta, psi, pairs, rows):
+    """rows (2, n, 4), overwritten: every body's all-pairs row sums (``forces._pair_row``;
+    0: UAVs with zeta, 1: platforms with psi) at state x, one body per thread task. Each row
+    is the serial kernel's own arithmetic, so the numbers are the same to the last bit on any
+    thread count; ``forces._force_parts`` takes them as its ``rows``. law: the code the force
+    is evaluated with (the relative law's is 0, as in ``forces._rhs_into``)."""
+    Gp = np.empty(n)
+    Gv = np.empty(n)
+    e = np.empty((n, 3))
+    d = np.empty((n, 3))
+    for i in range(n):
+        _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv)
+    up = _body_coords(x, n, 0)
+    vp = _body_coords(x, n, 1)
+    zeta_t = pairs[ZETA_T]
+    psi_t = pairs[PSI_T]
+    for k in nb.prange(2 * n):
+        if k < n:
+            _pair_row(up, rp, zeta[k], zeta_t[k], Gp, k, law, rows[0, k])
+        else:
+            i = k - n
+            _pair_row(vp, rv, psi[i], psi_t[i], Gv, i, law, rows[1, i])
