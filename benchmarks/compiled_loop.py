@@ -11,8 +11,9 @@ scikit-sundae's Python callbacks (the default before), and "radau-jit"; both num
 Radau baselines (benchmarks/baseline_vectorised.py and the loop-based benchmarks/baseline.py),
 best of --baseline-repeat, and every whole-call ratio against each. Ensemble: ``--runs`` Table
 I variants (gains.zeta = 1 .. runs) through ``sweep.run`` (Dask processes, 2 workers: the
-``uavland sweep`` path) and ``simulate_many`` (2 spawned workers; cvode, its default, and
-radau-jit), each including its pool start, and the pool start alone (2 runs). The headline
+``uavland sweep`` path) and ``simulate_many`` (2 workers; cvode, its default: the first call
+starting its fork server, a second call, and one with spawned workers; and radau-jit), each
+including its pool start, and the pool start alone (2 runs, the fork server running). The headline
 ratio comes from --rounds interleaved rounds (one vectorised-baseline run, then the default
 ``simulate()`` best of --repeat, so both arms of a round run on the same machine state; this
 VM's speed drifts by up to 2x within minutes): every round's ratio, their median and minimum.
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import multiprocessing
 import os
 import sys
 import time
@@ -38,6 +40,7 @@ from baseline_vectorised import run_vectorised_baseline  # noqa: E402
 from timing import best_mean_ms  # noqa: E402
 
 import uavland  # noqa: E402
+from uavland import ensemble as ensemble_module  # noqa: E402
 from uavland import scenarios, sweep  # noqa: E402
 from uavland.backends import cvode  # noqa: E402
 from uavland.integrate import integrate  # noqa: E402
@@ -142,13 +145,23 @@ def ensemble(runs: int) -> dict:
     out["sweep_run_processes_cvode_s"] = round(time.perf_counter() - start, 2)
     out["sweep_landed"] = sum(row["status"] == "landed" for row in table)
     print("sweep.run", out["sweep_run_processes_cvode_s"], flush=True)
-    for solver in ("cvode", "radau-jit"):
-        start = time.perf_counter()
-        results = uavland.simulate_many(items, workers=2, solver=solver)
-        out[f"simulate_many_{solver}_s"] = round(time.perf_counter() - start, 2)
-        print("simulate_many", solver, out[f"simulate_many_{solver}_s"], flush=True)
+    # cvode: the first call starts the fork server (uavland._warm_worker), the second finds it
+    # running; "spawned" is the same call with spawned workers (the start method before)
+    arms = (("cvode", "cvode", False), ("cvode_second_call", "cvode", False),
+            ("cvode_spawned", "cvode", True), ("radau-jit", "radau-jit", False))  # fmt: skip
+    for label, solver, spawned in arms:
+        saved = ensemble_module._pool_context
+        if spawned:
+            ensemble_module._pool_context = lambda: multiprocessing.get_context("spawn")
+        try:
+            start = time.perf_counter()
+            results = uavland.simulate_many(items, workers=2, solver=solver)
+            out[f"simulate_many_{label}_s"] = round(time.perf_counter() - start, 2)
+        finally:
+            ensemble_module._pool_context = saved
+        print("simulate_many", label, out[f"simulate_many_{label}_s"], flush=True)
         landed = sum(r.status is uavland.Status.LANDED for r in results)
-        out[f"simulate_many_{solver}_landed"] = landed
+        out[f"simulate_many_{label}_landed"] = landed
     start = time.perf_counter()
     uavland.simulate_many(items[:2], workers=2, chunk_size=1)
     out["simulate_many_pool_start_2_runs_s"] = round(time.perf_counter() - start, 2)

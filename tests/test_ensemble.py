@@ -46,9 +46,10 @@ def test_light_results_keep_the_full_runs_metrics(paper):
         light_result(full, 1)
 
 
-@pytest.mark.slow  # ~45 s: each spawned worker compiles or loads the kernels
+@pytest.mark.slow  # ~45 s with a cold cache: the workers compile or load the kernels
 def test_a_process_pool_gives_the_same_results(three):
-    """Two spawned workers, chunks of one run: the same Results as in this process."""
+    """Two workers (forked from the warm fork server), chunks of one run: the same Results
+    as in this process."""
     here = uavland.simulate_many(three, workers=0, t_end=20.0, max_points=30)
     pool = uavland.simulate_many(three, workers=2, chunk_size=1, t_end=20.0, max_points=30)
     for a, b in zip(here, pool, strict=True):
@@ -66,3 +67,32 @@ def test_bad_calls_fail_before_running(three):
     with pytest.raises(TypeError, match=r"scenarios\[1\]"):
         uavland.simulate_many([three[0], "paper"])
     assert uavland.simulate_many([]) == []
+
+
+def test_the_fork_server_warm_up_starts_no_numba_threads():
+    """simulate_many's workers are forked from a server that imported uavland._warm_worker:
+    that import must not start numba's (OpenMP) thread pool, which a fork would break. In a
+    fresh interpreter, as the server imports it."""
+    import subprocess
+    import sys
+
+    code = "import uavland._warm_worker as w; print(w.THREADS_STARTED)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_a_pickled_result_rebuilds_its_views(three):
+    """Results cross process boundaries pickled: the (T, n, 3) fields are not sent (views of
+    y, rebuilt), every field comes back equal, and the metrics are kept."""
+    import pickle
+
+    full = uavland.simulate_many(three[:1], workers=0, t_end=20.0, max_points=None)[0]
+    light = light_result(full, 30)
+    for result in (full, light):
+        data = pickle.dumps(result)
+        back = pickle.loads(data)
+        assert np.shares_memory(back.uav_pos, back.y)
+        for name in ("t", "y", "uav_pos", "uav_vel", "platform_pos", "platform_vel", "accel"):
+            np.testing.assert_array_equal(getattr(back, name), getattr(result, name))
+        assert back.metrics == result.metrics and back.status is result.status
+        assert len(data) < len(pickle.dumps(result.__dict__))  # the four views were left out

@@ -1,9 +1,12 @@
 """simulate_many(scenarios, ...) -> list[Result]: many independent small runs in few calls.
 
 The runs are split into chunks (about four per worker) and each chunk is simulated by one
-call in a worker process (``concurrent.futures.ProcessPoolExecutor``, spawned; ``workers=0``
-runs them in this process), so a run costs no task of its own; a pool costs about a second
-to start (each worker imports uavland and loads the numba cache). Inside a worker every run is
+call in a worker process (``concurrent.futures.ProcessPoolExecutor``; ``workers=0`` runs them
+in this process), so a run costs no task of its own. The workers are forked from a fork
+server (``multiprocessing``'s "forkserver") that has imported uavland and loaded Table I's
+kernels once (:mod:`uavland._warm_worker`): the first call in a process pays about 1.3 s for
+that server, later calls start their workers in milliseconds (spawned where the platform has
+no fork server: about 1-2 s each call). Inside a worker every run is
 :func:`uavland.simulate` with the same options and the back-end ``solver`` (default ``"cvode"``,
 simulate's own: on small scenarios CVODE calls compiled callbacks and a run makes no Python
 call per step, see :mod:`uavland.backends.cvode_jit`; ``"radau-jit"`` is the compiled Radau),
@@ -82,6 +85,22 @@ def light_result(result: Result, max_points: int) -> Result:
     )
 
 
+WARM_MODULE = "uavland._warm_worker"
+
+
+def _pool_context():
+    """The workers' start method: "forkserver", its server preloading :data:`WARM_MODULE`
+    (uavland imported, Table I's kernels loaded: each worker is forked from it warm; the server
+    lives as long as this process, so later calls start their workers in milliseconds), where
+    the platform has it; else "spawn". Never a plain fork of this process: a forked child of
+    a process whose numba runs OpenMP threads hangs or aborts."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([WARM_MODULE])
+    return context
+
+
 def _run_chunk(scenarios: list[Scenario], max_points: int | None, options: dict) -> list[Result]:
     from uavland.simulate import simulate
 
@@ -142,8 +161,7 @@ def simulate_many(
         return _run_chunk(items, max_points, options)
     size = chunk_size or max(1, math.ceil(len(items) / (4 * workers)))
     chunks = [items[k : k + size] for k in range(0, len(items), size)]
-    # spawn, not fork: a forked child of a process whose numba runs OpenMP threads aborts
-    context = multiprocessing.get_context("spawn")
+    context = _pool_context()
     with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context) as pool:
         futures = [pool.submit(_run_chunk, chunk, max_points, options) for chunk in chunks]
         return [result for future in futures for result in future.result()]

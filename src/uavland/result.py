@@ -159,6 +159,19 @@ class Result:
             )
             object.__setattr__(self, "accel", accel)
 
+    # pickling (simulate_many's workers send their Results back): the four (T, n, 3) fields are
+    # views of y, rebuilt on unpickling instead of sent as copies (a third of a light Result)
+    _VIEWS = ("uav_pos", "uav_vel", "platform_pos", "platform_vel")
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        s = unpack(self.y)
+        for name in self._VIEWS:
+            self.__dict__[name] = getattr(s, name)
+
     def with_outcome(self, status: Status, message: str) -> Result:
         """This run with another status and message (a new Result; metrics are kept)."""
         metrics = self._metrics if self._metrics is not None else self.__dict__.get("metrics")
