@@ -43,7 +43,16 @@ LAYERS = [
     ("metrics", ("uavland.metrics", "uavland.feasibility")),
     ("result", ("uavland.result",)),
     ("plotting", ("uavland.plotting",)),
-    ("simulate", ("uavland.simulate", "uavland.sampled", "uavland.controller", "uavland.ensemble")),
+    (
+        "simulate",
+        (
+            "uavland.simulate",
+            "uavland.sampled",
+            "uavland.controller",
+            "uavland.ensemble",
+            "uavland._warm_worker",
+        ),
+    ),
     ("runfolder", ("uavland.runfolder",)),
     ("flight", ("uavland.flight",)),
     (

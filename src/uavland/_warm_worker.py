@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from numba.np.ufunc import parallel as _numba_parallel
 
-import uavland
 from uavland.scenarios import paper
+from uavland.simulate import simulate  # (importing it imports the whole package)
 
 try:
-    uavland.simulate(paper(), t_end=1.0)
+    simulate(paper(), t_end=1.0)
 except Exception:  # a warm-up only: a worker then loads what it needs itself  # noqa: BLE001
     pass
 
