@@ -83,8 +83,9 @@ def test_callbacks_equal_the_bound_kernels(paper):
     every = _all_pairs(model.n)
     delta, jwork = np.ascontiguousarray(model.delta), np.zeros((m, m))
     lists = (every, every, model._all_cross)
+    fwork = cvode_calls.force_work(model.n)
     head, table = cvode_calls.model_table(
-        model.n, code, delta, arrs, pairs, cut, lists, jwork, False, lib.offsets
+        model.n, code, delta, arrs, pairs, cut, lists, jwork, fwork, False, lib.offsets
     )
 
     def struct(data, offset):  # an object whose content's field at offset points to data

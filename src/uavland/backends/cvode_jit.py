@@ -215,9 +215,11 @@ def run_one_call(
     delta = np.ascontiguousarray(model.delta, dtype=float)
     jwork = np.zeros((m, m))
     # head, table and the arrays they point to are locals: alive until CVODE is freed below
+    fwork = cvode_calls.force_work(model.n)
     head, table = cvode_calls.model_table(
-        model.n, code, delta, arrs, pairs, cut, gap_lists, jwork, model.planar, lib.offsets
-    )
+        model.n, code, delta, arrs, pairs, cut, gap_lists, jwork, fwork, model.planar,
+        lib.offsets,
+    )  # fmt: skip
     ctx, mem = _c_void_p(), _c_void_p()
     yy = A = LS = None
     check = lib.check

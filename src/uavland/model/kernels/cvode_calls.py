@@ -4,7 +4,8 @@ SUNDIALS CVODE calls its right-hand side, Jacobian and root function through C f
 pointers. scikit-sundae hands it Python wrappers, so every call crosses into Python (on Table I
 about 4000 crossings a run, more than half of its time). Here the three callbacks are numba
 ``cfunc`` s, C functions whose pointers CVODE calls directly, running the same kernels as the
-Python path (``forces._rhs_into``, ``jacobian._dense_jac_into``, ``gaps._min_gap``), and the step
+Python path (``forces._rhs_into``'s arithmetic as ``_rhs_into_work``, with work arrays made
+once per run; ``jacobian._dense_jac_into``, ``gaps._min_gap``), and the step
 loop (:func:`cvode_steps`) is numba code that calls ``CVode`` itself, so a whole run is one call
 from Python. The Python side (library loading, set-up, tear-down) is
 :mod:`uavland.backends.cvode_jit`.
@@ -33,13 +34,14 @@ from numba.extending import intrinsic
 from uavland.model.kernels import _jit as jit_setup
 from uavland.model.kernels._jit import _inline, _jit
 from uavland.model.kernels.facade import EVENT_GAP_CAP
-from uavland.model.kernels.forces import _rhs_into
+from uavland.model.kernels.forces import NO_ROWS, _rhs_into_work
 from uavland.model.kernels.gaps import _min_gap
 from uavland.model.kernels.jacobian import _dense_jac_into
 from uavland.model.kernels.planar import hold_rhs, hold_rows
 
 __all__ = [
     "model_table",
+    "force_work",
     "cvode_steps",
     "read_pointer",
     "RHS",
@@ -64,10 +66,20 @@ _PAIRS = 14  # the 6-slot pair list, rows 14 .. 19
 _CUT = 20
 _GAP_LISTS = 21  # (UAV pairs, platform pairs, cross pairs), rows 21 .. 23
 _JWORK = 24  # (m, m) scratch: the Jacobian in C order before its column-major copy
-ROWS = 25
+_FWORK = 25  # the force's eight work arrays (forces._force_work), rows 25 .. 32
+ROWS = 33
 
 
-def model_table(n, code, delta, arrs, pairs, cut, gap_lists, jwork, planar, offsets):
+def force_work(n: int) -> tuple:
+    """The RHS callback's work arrays, made once per run (forces._force_work's shapes: f
+    (2 n, 3), L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3))."""
+    return (
+        np.zeros((2 * n, 3)), np.zeros(9), *(np.zeros(n) for _ in range(4)),
+        np.zeros((n, 3)), np.zeros((n, 3)),
+    )  # fmt: skip
+
+
+def model_table(n, code, delta, arrs, pairs, cut, gap_lists, jwork, fwork, planar, offsets):
     """(head, table): the int64 arrays CVODE's user_data points to (head's address); keep
     them and every array in them alive while a run uses them.
 
@@ -75,10 +87,11 @@ def model_table(n, code, delta, arrs, pairs, cut, gap_lists, jwork, planar, offs
     and a SUNMatrix in their content structs (``offsets``), and the table's address at _TABLE.
     table (ROWS, 4): row k >= 1 holds (address, rows, columns, ndim) of the k-th array:
     delta, the 12 model arrays (bundles.ModelArrays order), the 6-slot pair list, cut, the
-    gap check's (UAV, platform, cross) pairs and jwork, a (12 n, 12 n) float64 scratch.
+    gap check's (UAV, platform, cross) pairs, jwork, a (12 n, 12 n) float64 scratch, and the
+    eight arrays of :func:`force_work` (overwritten by every RHS call).
     """
     table = np.zeros((ROWS, 4), dtype=np.int64)
-    arrays = [delta, *arrs, *pairs, cut, *gap_lists, jwork]
+    arrays = [delta, *arrs, *pairs, cut, *gap_lists, jwork, *fwork]
     if len(arrays) != ROWS - 1:
         raise ValueError(f"model_table: {len(arrays)} arrays, expected {ROWS - 1}")
     for k, a in enumerate(arrays, start=1):
@@ -230,7 +243,16 @@ def _rhs_callback(t, y, ydot, ud):
     x = carray(_as_pointer(_data(y, head[_NV_OFFSET])), (m,), np.float64)
     out = carray(_as_pointer(_data(ydot, head[_NV_OFFSET])), (m,), np.float64)
     delta, arrs, pairs, cut = _arrays(table)
-    _rhs_into(x, out, n, head[_CODE], delta, *arrs, pairs, cut)
+    w = _FWORK
+    work = (
+        _f2(table, w), _f1(table, w + 1), _f1(table, w + 2), _f1(table, w + 3),
+        _f1(table, w + 4), _f1(table, w + 5), _f2(table, w + 6), _f2(table, w + 7),
+    )  # fmt: skip
+    # forces._rhs_into's arithmetic with this run's work arrays (no allocation per call)
+    # (an inlined kernel: its arguments written out, numba inlines no *args call)
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11 = arrs
+    _rhs_into_work(x, out, n, head[_CODE], delta, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10,
+                   a11, pairs, cut, NO_ROWS, work)  # fmt: skip
     if head[_PLANAR]:
         hold_rhs(out, n)
     return 0

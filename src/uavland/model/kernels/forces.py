@@ -445,6 +445,17 @@ def _owner_force(x, i, n, law, e, d, Ap, Av, f):
             f[n + i, a] -= (x[b + a] - x[b + 6 + a]) * Ap[i]
 
 
+@_inline
+def _force_work(n):
+    """The work arrays of :func:`_force_parts_into`: (f (2 n, 3), L's parts (9,), Ap, Av, Gp,
+    Gv (n,), e, d (n, 3)). A caller that evaluates the force at many states (the diagnostics)
+    makes them once: eight small allocations cost about as much as a third of Table I's force."""
+    return (
+        np.zeros((2 * n, 3)), np.zeros(9), np.zeros(n), np.zeros(n), np.empty(n), np.empty(n),
+        np.empty((n, 3)), np.empty((n, 3)),
+    )  # fmt: skip
+
+
 @_jit
 def _force_parts(
     x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts,
@@ -454,14 +465,27 @@ def _force_parts(
     division per term the RHS does not need; f is bitwise the same either way). rows (2, n, 4):
     the all-pairs row sums of both kinds when already computed (``threaded._pair_rows_par``,
     the same numbers as :func:`_pair_row`'s), else :data:`NO_ROWS` (shape (2, 0, 4))."""
-    f = np.zeros((2 * n, 3))
-    parts = np.zeros(9)
-    Ap = np.zeros(n)
-    Av = np.zeros(n)
-    Gp = np.empty(n)
-    Gv = np.empty(n)
-    e = np.empty((n, 3))
-    d = np.empty((n, 3))
+    work = _force_work(n)
+    _force_parts_into(
+        x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut,
+        with_parts, rows, work,
+    )  # fmt: skip
+    return work[0], work[1]
+
+
+@_inline
+def _force_parts_into(
+    x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts,
+    rows, work,
+):  # fmt: skip
+    """:func:`_force_parts` into the arrays ``work`` of :func:`_force_work` (f and L's parts
+    are work[0] and work[1]; all eight are overwritten). Inlined at numba level: a call with
+    these twenty arrays made Table I's RHS 25 % slower (1.3 -> 1.64 us)."""
+    f, parts, Ap, Av, Gp, Gv, e, d = work
+    f[:, :] = 0.0
+    parts[:] = 0.0
+    Ap[:] = 0.0
+    Av[:] = 0.0
     for i in range(n):
         uav_part, platform_part = _owner_terms(x, i, rp, rv, tgt, e, d, Gp, Gv)
         parts[0] += uav_part
@@ -508,7 +532,6 @@ def _force_parts(
         _cross_forces(x, n, law, rp, rv, cross, kappa, cut, Gp, Ap, f, parts)
     for i in range(n):
         _owner_force(x, i, n, law, e, d, Ap, Av, f)
-    return f, parts
 
 
 @_inline
@@ -563,11 +586,25 @@ def _rhs_into_rows(
     x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, rows
 ):
     """:func:`_rhs_into` with the all-pairs row sums given (see :func:`_force_parts`)."""
+    work = _force_work(n)
+    _rhs_into_work(
+        x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, rows,
+        work,
+    )  # fmt: skip
+
+
+@_inline
+def _rhs_into_work(
+    x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, rows, work
+):
+    """:func:`_rhs_into_rows` with the force's arrays given (:func:`_force_work`; CVODE's
+    compiled RHS callback keeps one set for the whole run)."""
     relative = law == 2
     law = 0 if relative else law  # the relative law is assembled from the exact gradient
-    f, _ = _force_parts(
-        x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False, rows
+    _force_parts_into(
+        x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False, rows, work
     )
+    f = work[0]
     for i in range(n):
         if relative:
             _rhs_row_relative(x, out, i, n, delta, f)

@@ -7,7 +7,7 @@ import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit, _pjit
 from uavland.model.kernels.bundles import PLATFORM, UAV
-from uavland.model.kernels.forces import _force, _relative_kinetic
+from uavland.model.kernels.forces import NO_ROWS, _force_parts_into, _force_work, _relative_kinetic
 from uavland.model.kernels.threaded import PAIR_CHUNKS
 
 # model.potentials.LANDING_CAP, written out here so that the numba cache (keyed by the kernel
@@ -197,13 +197,20 @@ def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze,
     diss = np.empty(T)
     gaps = np.empty((T, 8))
     accel = np.empty((T, 2 * n, 3))
+    work = _force_work(n)  # made once: the force's arrays, overwritten per sample
+    work_law = _force_work(n)  # the printed law's own f
+    grad = work[0]
+    pk = work[1]
     for k in range(T):
         x = Y[k]
-        grad, pk = _force(x, n, 0, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut)
+        _force_parts_into(x, n, 0, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut,
+                          True, NO_ROWS, work)  # fmt: skip
         if law == 0 or law == 2:
             f = grad
         else:
-            f, _ = _force(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut)
+            _force_parts_into(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr,
+                              cut, True, NO_ROWS, work_law)  # fmt: skip
+            f = work_law[0]
         if law == 2:  # L_rel, its rate and dissipation (see _relative_rate)
             _relative_kinetic(x, n, pk)
             rate[k], diss[k] = _relative_rate(x, n, delta, grad)
