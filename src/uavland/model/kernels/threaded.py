@@ -6,15 +6,14 @@ import numba as nb
 import numpy as np
 
 from uavland.model.kernels._jit import _inline, _jit, _pjit
+from uavland.model.kernels.allpairs import _body_coords, _pair_row
 from uavland.model.kernels.bundles import PSI_T, ZETA_T, merged_cross
 from uavland.model.kernels.cut import _pair_phi
 from uavland.model.kernels.forces import (
-    _body_coords,
     _body_fields_fast,
     _cross_term,
     _owner_force,
     _owner_terms,
-    _pair_row,
     _rhs_row,
     _rhs_row_relative,
 )
@@ -209,7 +208,7 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
 # -- the all-pairs row sums on numba's threads (no cut, from forces.ROW_SUM_MIN_N pairs) --------
 @_pjit
 def _pair_rows_par(x, n, law, rp, rv, tgt, zeta, psi, pairs, rows):
-    """rows (2, n, 4), overwritten: every body's all-pairs row sums (``forces._pair_row``;
+    """rows (2, n, 4), overwritten: every body's all-pairs row sums (``allpairs._pair_row``;
     0: UAVs with zeta, 1: platforms with psi) at state x, one body per thread task. Each row
     is the serial kernel's own arithmetic, so the numbers are the same to the last bit on any
     thread count; ``forces._force_parts`` takes them as its ``rows``. law: the code the force
