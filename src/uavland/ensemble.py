@@ -10,10 +10,11 @@ no fork server: about 1-2 s each call). Inside a worker every run is
 :func:`uavland.simulate` with the same options and the back-end ``solver`` (default ``"cvode"``,
 simulate's own: on small scenarios CVODE calls compiled callbacks and a run makes no Python
 call per step, see :mod:`uavland.backends.cvode_jit`; ``"radau-jit"`` is the compiled Radau),
-and numba's thread pool is held at one thread: every ``simulate`` builds its compiled model
-(``Kernels``), whose gain gathering is a parallel (``prange``) kernel, and on a machine whose
-cores are all busy with workers its threads only wait for each other (measured on Table I,
-2 cores, load ~8: 36 ms a model with numba's 2 threads, 0.012 ms with one).
+and numba's thread pool is held at one thread: on a machine whose cores are all busy with
+workers, numba's threads only wait for each other (measured when the gain gathering was a
+parallel kernel, Table I, 2 cores, load ~8: 36 ms a model with 2 threads, 0.012 ms with one),
+and large runs would use them (the all-pairs row sums from 256 pairs, the cut kernels from
+1000).
 
 Light Results (what comes back from the workers): with ``max_points`` (default 200) each
 Result keeps at most that many of its samples (evenly spread over the stored steps, the first
