@@ -28,9 +28,9 @@ PAIR_CHUNKS = 4
 # The threaded RHS is used with an interaction radius from this many pairs (below it the
 # threads' start-up, ~10 us a parallel loop, is a large part of an RHS call).
 PARALLEL_MIN_N = 1000
-FIELD_BLOCKS = 16
+FIELD_BLOCKS = 16  # blocks of body rows of the threaded RHS's wall and obstacle sums
 # Without a cut, Kernels.rhs sums the all-pairs rows on the threads from this many pairs
-ROWS_THREADED_MIN_N = 256  # blocks of body rows of the threaded RHS's wall and obstacle sums
+ROWS_THREADED_MIN_N = 256
 
 
 @_inline
