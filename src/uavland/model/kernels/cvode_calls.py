@@ -34,7 +34,7 @@ from numba.extending import intrinsic
 from uavland.model.kernels import _jit as jit_setup
 from uavland.model.kernels._jit import _inline, _jit
 from uavland.model.kernels.facade import EVENT_GAP_CAP
-from uavland.model.kernels.forces import NO_ROWS, _rhs_into_work
+from uavland.model.kernels.forces import NO_ROWS, _force_work, _rhs_into_work
 from uavland.model.kernels.gaps import _min_gap
 from uavland.model.kernels.jacobian import _dense_jac_into
 from uavland.model.kernels.planar import hold_rhs, hold_rows
@@ -71,12 +71,9 @@ ROWS = 33
 
 
 def force_work(n: int) -> tuple:
-    """The RHS callback's work arrays, made once per run (forces._force_work's shapes: f
-    (2 n, 3), L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3))."""
-    return (
-        np.zeros((2 * n, 3)), np.zeros(9), *(np.zeros(n) for _ in range(4)),
-        np.zeros((n, 3)), np.zeros((n, 3)),
-    )  # fmt: skip
+    """The RHS callback's work arrays, made once per run: ``forces._force_work(n)``, called
+    from Python (f (2 n, 3), L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3))."""
+    return _force_work(int(n))
 
 
 def model_table(n, code, delta, arrs, pairs, cut, gap_lists, jwork, fwork, planar, offsets):

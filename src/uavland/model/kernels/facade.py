@@ -261,7 +261,7 @@ class Kernels:
             head = (x, out, self.n, self.code, self.delta, *self._args[:10])
             _rhs_into_par(*head, self.merged_pairs(x), self.cut, self._chunks)
         elif self._threaded_rows():
-            rows = self._pair_rows(x, 0 if self.code == 2 else self.code)
+            rows = self._pair_rows(x)
             head = (x, out, self.n, self.code, self.delta, *self._args)
             _rhs_into_rows(*head, self._all, self.cut, rows)
         else:
@@ -276,12 +276,14 @@ class Kernels:
         workers run on one)."""
         return self._all is not None and self.n >= ROWS_THREADED_MIN_N and nb.get_num_threads() > 1
 
-    def _pair_rows(self, x: np.ndarray, code: int) -> np.ndarray:
+    def _pair_rows(self, x: np.ndarray) -> np.ndarray:
         """Both kinds' all-pairs row sums at x (2, n, 4) on numba's threads (read-only view,
-        the type of ``forces.NO_ROWS``: the serial kernels take it as their ``rows``)."""
+        the type of ``forces.NO_ROWS``: the serial kernels take it as their ``rows``), for this
+        law's force (the relative law's is the exact one's, as in ``forces._rhs_into``)."""
         if self._rows is None:
             self._rows = np.empty((2, self.n, 4))
         a = self._args
+        code = 0 if self.law == "relative" else self.code
         _pair_rows_par(x, self.n, code, a.uav_radius, a.platform_radius, a.target, a.zeta,
                        a.psi, self._all, self._rows)  # fmt: skip
         view = self._rows.view()

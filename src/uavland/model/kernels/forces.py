@@ -299,11 +299,12 @@ def _owner_force(x, i, n, law, e, d, Ap, Av, f):
 
 @_inline
 def _force_work(n):
-    """The work arrays of :func:`_force_parts_into`: (f (2 n, 3), L's parts (9,), Ap, Av, Gp,
-    Gv (n,), e, d (n, 3)). A caller that evaluates the force at many states (the diagnostics)
-    makes them once: eight small allocations cost about as much as a third of Table I's force."""
+    """The work arrays of :func:`_force_parts_into`, which overwrites all eight: (f (2 n, 3),
+    L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3)). A caller that evaluates the force at
+    many states (the diagnostics, CVODE's RHS callback) makes them once: eight small
+    allocations cost about as much as a third of Table I's force."""
     return (
-        np.zeros((2 * n, 3)), np.zeros(9), np.zeros(n), np.zeros(n), np.empty(n), np.empty(n),
+        np.empty((2 * n, 3)), np.empty(9), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
         np.empty((n, 3)), np.empty((n, 3)),
     )  # fmt: skip
 
