@@ -37,7 +37,7 @@ sys.path.insert(0, str(HERE))
 
 from baseline import run_baseline  # noqa: E402
 from baseline_vectorised import run_vectorised_baseline  # noqa: E402
-from timing import best_mean_ms  # noqa: E402
+from timing import best_mean_ms, save_json  # noqa: E402
 
 import uavland  # noqa: E402
 from uavland import ensemble as ensemble_module  # noqa: E402
@@ -184,7 +184,7 @@ def main() -> None:
     numbers["ensemble"] = ensemble(args.runs)
     numbers["load_average_after"] = [round(v, 2) for v in os.getloadavg()]
     print(json.dumps(numbers, indent=2))
-    (HERE / "compiled_loop.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    save_json(HERE / "compiled_loop.json", numbers)
 
 
 if __name__ == "__main__":

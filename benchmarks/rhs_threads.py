@@ -10,7 +10,6 @@ loaded or compiled first). The threaded kernels use numba's thread count (NUMBA_
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -24,7 +23,7 @@ from uavland.model.kernels import Kernels
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from timing import best_mean_ms  # noqa: E402
+from timing import best_mean_ms, save_json  # noqa: E402
 
 
 def main() -> int:
@@ -65,9 +64,7 @@ def main() -> int:
         "load_average": os.getloadavg(),
         "rows": rows,
     }
-    tmp = HERE / "rhs_threads.json.tmp"
-    tmp.write_text(json.dumps(out, indent=2) + "\n")
-    tmp.replace(HERE / "rhs_threads.json")
+    save_json(HERE / "rhs_threads.json", out)
     return 0
 
 

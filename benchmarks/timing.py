@@ -1,11 +1,15 @@
-"""Warm timing shared by the benchmark scripts (run them from any folder: each adds its own)."""
+"""Warm timing and result files shared by the benchmark scripts (run them from any folder: each
+adds its own)."""
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 
 import numpy as np
+
+from uavland.atomic import atomic_write
 
 
 def best_mean_ms(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
@@ -18,3 +22,9 @@ def best_mean_ms(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times) * 1e3, float(np.mean(times)) * 1e3
+
+
+def save_json(path, data, indent: int = 2) -> None:
+    """Write ``data`` as JSON to ``path`` atomically (temp file, then rename: uavland.atomic)."""
+    text = json.dumps(data, indent=indent) + "\n"
+    atomic_write(path, lambda fh: fh.write(text), binary=False)

@@ -18,7 +18,6 @@ results relative to their largest entry (rounding: the order of the additions di
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -32,7 +31,7 @@ from uavland.model.kernels import forces
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from timing import best_mean_ms  # noqa: E402
+from timing import best_mean_ms, save_json  # noqa: E402
 
 
 @nb.njit(cache=False, nogil=True, error_model="numpy")
@@ -132,9 +131,7 @@ def main() -> int:
         "cpus": os.cpu_count(),
         "rows": rows,
     }
-    tmp = HERE / "vector_kernels.json.tmp"
-    tmp.write_text(json.dumps(out, indent=1) + "\n")
-    tmp.replace(HERE / "vector_kernels.json")
+    save_json(HERE / "vector_kernels.json", out, indent=1)
     return 0
 
 
