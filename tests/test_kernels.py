@@ -270,24 +270,57 @@ def test_threaded_rhs_is_the_same_on_any_thread_count(threaded_case):
     np.testing.assert_array_equal(jac_one, jac_many)
 
 
-def test_merged_pair_list_is_the_union_of_both_kinds(threaded_case):
+def test_threaded_pairs_are_the_near_pairs_in_a_local_numbering(threaded_case):
+    """Kernels.local_pairs: the cut's pairs of each kind closer than R (1 + NEAR_SKIN) at the
+    state that filtered them, renumbered by a permutation, with their kind masks and gains."""
+    from uavland.model.kernels.facade import NEAR_SKIN
+
     _, x, _, threaded = threaded_case
+    n, p = threaded.n, threaded.params
+    lp = threaded.local_pairs(x)
+    order = lp.order
+    assert sorted(order.tolist()) == list(range(n))
+    idx, mask, gains = lp.near[:3]
+    i, j = order[idx[:, 0]], order[idx[:, 1]]  # back in the scenario's numbering
+    reach = threaded.interaction_radius * (1 + NEAR_SKIN)
+    b = x.reshape(n, 4, 3)
     uav, _, platform = threaded.pairs(x)[:3]
-    idx, mask, gains = threaded.merged_pairs(x)[:3]
-    both = {tuple(p) for p in uav} | {tuple(p) for p in platform}
-    assert len(idx) == len(both) and {tuple(p) for p in idx} == both
-    in_uav = {tuple(p) for p in uav}
-    in_platform = {tuple(p) for p in platform}
-    for (i, j), m in zip(idx.tolist(), mask.tolist(), strict=True):
-        assert m == ((i, j) in in_uav) + 2 * ((i, j) in in_platform)
-    p = threaded.params
+    near_uav = {(a, c) for a, c in uav.tolist() if np.linalg.norm(b[a, 0] - b[c, 0]) < reach}
+    near_platform = {
+        (a, c) for a, c in platform.tolist() if np.linalg.norm(b[a, 2] - b[c, 2]) < reach
+    }
+    listed = list(zip(i.tolist(), j.tolist(), strict=True))
+    assert len(set(listed)) == len(listed) and set(listed) == near_uav | near_platform
+    for pair, m in zip(listed, mask.tolist(), strict=True):
+        assert m == (pair in near_uav) + 2 * (pair in near_platform)
+    assert len(near_uav) < len(uav)  # the filter left pairs out
     u, v = (mask & 1) > 0, (mask & 2) > 0  # each kind's gains where it is listed
-    i, j = idx[:, 0], idx[:, 1]
     np.testing.assert_array_equal(gains[u, 0], p.zeta[i[u], j[u]])
     np.testing.assert_array_equal(gains[u, 1], p.zeta[j[u], i[u]])
     np.testing.assert_array_equal(gains[v, 2], p.psi[i[v], j[v]])
     np.testing.assert_array_equal(gains[v, 3], p.psi[j[v], i[v]])
     assert 0 < np.count_nonzero(mask == 3) < len(mask)  # both kinds and single kinds occur
+    np.testing.assert_array_equal(lp.arrays[0], p.uav_radius[order])  # per-pair rows follow
+    np.testing.assert_array_equal(lp.delta[n:], p.delta_platform[order])
+
+
+@pytest.mark.parametrize("fraction", [0.9, 1.1])
+def test_threaded_rhs_stays_exact_as_bodies_move(threaded_case, fraction):
+    """Platform 0 moves ``fraction`` of the near skin towards platform 1 after the threaded
+    pairs were filtered: below the skin they are kept (not filtered again), above it filtered
+    again, and either way the RHS is the serial one on the whole cut list."""
+    from uavland.model.kernels.facade import NEAR_SKIN
+
+    _, x, serial, threaded = threaded_case
+    threaded.rhs(x)
+    held = threaded.local_pairs(x).near
+    y = x.copy().reshape(-1, 4, 3)
+    step = y[1, 2] - y[0, 2]
+    y[0, 2] += fraction * NEAR_SKIN * threaded.interaction_radius * step / np.linalg.norm(step)
+    y = y.ravel()
+    out = threaded.rhs(y)
+    assert (threaded.local_pairs(y).near is held) == (fraction < 1)
+    close(out, serial.rhs(y), np.max(np.abs(serial.force(y))))
 
 
 def test_threaded_needs_a_cut():

@@ -10,22 +10,19 @@ import numpy as np
 from uavland.model.control import ExactGradientLaw, PaperLaw, RelativeLaw
 from uavland.model.kernels.bundles import (
     PLATFORM,
-    PLATFORM_GAIN,
     UAV,
-    UAV_GAIN,
     ModelArrays,
-    cross_slots,
     pair_list,
 )
 from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into, _rhs_into_rows
 from uavland.model.kernels.gaps import _diagnostics, _gaps, _gaps_arg, _min_gap, _min_gap_par
 from uavland.model.kernels.jacobian import _block_jac, _block_jac_par, _dense_jac_into, _force_jac
+from uavland.model.kernels.local import LocalPairs
 from uavland.model.kernels.pairs import (
     _all_cross,
     _all_pairs,
     _gather_gain,
-    _max_move2,
-    _max_move2_par,
+    _two_largest_moves,
     verlet_lists,
 )
 from uavland.model.kernels.planar import (
@@ -45,7 +42,6 @@ from uavland.model.kernels.threaded import (
     PAIR_CHUNKS,
     PARALLEL_MIN_N,
     ROWS_THREADED_MIN_N,
-    _merge_pairs,
     _pair_rows_par,
     _rhs_into_par,
 )
@@ -66,6 +62,9 @@ EVENT_CLEAR_SLACK = 1e-6
 # Kernels.diagnostics without a cut (n > 64) takes each sample's pair gaps from a cell list of
 # the centres closer than this (metres) where that provably holds the smallest gap
 DIAG_GAP_RADIUS = 50.0
+# the threaded RHS's pairs: those of the cut's list closer than R (1 + NEAR_SKIN), filtered again
+# once a body has moved half of NEAR_SKIN R (see Kernels.local_pairs)
+NEAR_SKIN = 0.05
 
 
 @dataclass
@@ -77,7 +76,8 @@ class Kernels:
     interaction_radius: None (all pairs interact, the paper) or R in metres: two bodies
     whose centres are farther apart than R feel no mutual repulsion, with the term faded out
     smoothly from ``cut_start * R`` to R (see the module docstring). threaded: run the RHS,
-    block Jacobian, preconditioner and checks on numba's threads (``NUMBA_NUM_THREADS``); None
+    block Jacobian, preconditioner and gap checks on numba's threads (``NUMBA_NUM_THREADS``; the
+    displacement checks of the Verlet lists stay on one thread, which is faster); None
     does so with an interaction radius from ``PARALLEL_MIN_N`` pairs. The threaded RHS adds the
     pair terms in a fixed chunk order: the same to the last bit on any thread count, equal to
     the serial one to rounding. With ``params.planar`` (``platform_motion: planar``) the
@@ -154,15 +154,15 @@ class Kernels:
         self._skin = 0.25 * (R or 0.0)
         self._list = None
         self._verlet_lists: dict = {}
-        # numba threads for the RHS, the block Jacobian and preconditioner, the event and the
-        # Verlet checks (see _rhs_into_par); by default with a cut from PARALLEL_MIN_N pairs
+        # numba threads for the RHS, the block Jacobian and preconditioner and the event's gap
+        # kernel (see _rhs_into_par); by default with a cut from PARALLEL_MIN_N pairs
         self._cross = None  # (UAV i, platform j != i) pairs within R of the cut list
         if self.threaded is None:
             self.threaded = R is not None and self.n >= PARALLEL_MIN_N
         elif self.threaded and R is None:
             raise ValueError("threaded: the threaded kernels need an interaction_radius")
         self._chunks = np.empty((PAIR_CHUNKS, self.n, 8)) if self.threaded else None
-        self._merged = None  # the threaded RHS's one list of both kinds (see _rhs_into_par)
+        self._local = None  # the threaded RHS's pairs (see local_pairs)
         self._jac_chunks = None
         self._rows = None  # the all-pairs row sums' buffer (see _pair_rows)
 
@@ -193,29 +193,47 @@ class Kernels:
         :meth:`_with_gains`): all pairs, or with a cut a Verlet list per kind.
 
         The Verlet list of a kind holds the pairs of its bodies (UAVs, or platforms) closer
-        than R + skin when it was built, and is rebuilt once any body has moved skin / 2
-        since; the terms of listed pairs beyond R are exactly zero, so the result is exact.
+        than R + skin when it was built, and is rebuilt once the two largest displacements of
+        any centres since add up to skin (no pair distance has shrunk by more); the terms of
+        listed pairs beyond R are exactly zero, so the result is exact.
         """
         if self._all is not None:
             return self._all
-        lists, fresh = self._verlet(x, "cut", self.interaction_radius, self._skin)
+        return self._cut_list(x, self._skin)
+
+    def _cut_list(self, x: np.ndarray, keep: float):
+        """The cut's Verlet list with its gains (see :meth:`pairs`), kept while the two
+        largest displacements since it was built add up to less than ``keep``."""
+        lists, fresh = self._verlet(x, "cut", self.interaction_radius, self._skin, keep)
         if fresh or self._list is None:
             self._list = self._with_gains(*lists)
             self._cross = lists[2]
-            self._merged = None
         return self._list
 
-    def merged_pairs(self, x: np.ndarray):
-        """The pairs of :meth:`pairs` as one list with a kind mask and (K, 4) gains, and with
-        avoid_other_platforms the list's CROSS slots."""
-        pl = self.pairs(x)
-        if self._merged is None:
-            self._merged = _merge_pairs(
-                pl[UAV], pl[UAV_GAIN], pl[PLATFORM], pl[PLATFORM_GAIN], self.n
-            )
-            if self._kappa is not None:
-                self._merged += cross_slots(pl)
-        return self._merged
+    def local_pairs(self, x: np.ndarray) -> LocalPairs:
+        """The threaded RHS's pairs at x (:class:`~uavland.model.kernels.local.LocalPairs`):
+        those of :meth:`pairs` closer than R + near skin (``NEAR_SKIN`` R) where they were last
+        filtered, in a local numbering made where the cut's list was built.
+
+        Filtered again once the two largest displacements of any centres since add up to the
+        near skin (no pair distance has shrunk by more), which keeps the RHS exact: a pair left
+        out was at least R + near skin apart there (or, not in the cut's list, at least R +
+        skin apart where that was built), so it is still beyond R, where its terms are zero.
+        For the second case the cut's list is rebuilt before filtering once the two largest
+        displacements since it was built add up to skin - near skin.
+        """
+        x = np.asarray(x, dtype=float)
+        near = NEAR_SKIN * self.interaction_radius
+        held = self._local
+        if held is not None and _two_largest_moves(x, held.near_at) < near:
+            return held
+        pl = self._cut_list(x, self._skin - near)
+        if held is None or held.cut_list is not pl:
+            a = self._args[:10]
+            held = LocalPairs(x, self.n, pl, a, self.delta, self.interaction_radius)
+        held.filter(x, self.interaction_radius + near)
+        self._local = held
+        return held
 
     def cross(self, x: np.ndarray) -> np.ndarray:
         """The (UAV i, platform j != i) pairs (K, 2) whose contact :meth:`gaps` checks at x:
@@ -225,18 +243,19 @@ class Kernels:
         self.pairs(x)
         return self._cross
 
-    def _verlet(self, x: np.ndarray, key: str, radius: float, skin: float):
+    def _verlet(self, x: np.ndarray, key: str, radius: float, skin: float, keep=None):
         """((UAV pairs, platform pairs, (UAV i, platform j != i) pairs) (K, 2) each that may be
         closer than radius at x, rebuilt?).
 
         The lists hold the pairs closer than radius + skin where they were built and are
-        kept until some body has moved skin / 2 from there: until then no pair outside them
-        can have come within radius.
+        kept while the two largest displacements of any centres since add up to less than
+        ``keep`` (default skin): no distance between two centres has shrunk by more, so no
+        pair outside them can have come within radius.
         """
         x = np.asarray(x, dtype=float)
         held = self._verlet_lists.get(key)
-        moved = _max_move2_par if self.threaded else _max_move2
-        if held is not None and moved(x, held[1]) < (0.5 * skin) ** 2:
+        keep = skin if keep is None else keep
+        if held is not None and _two_largest_moves(x, held[1]) < keep:
             return held[0], False
         blocks = x.reshape(self.n, 4, 3)
         lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin, bool(self.threaded))
@@ -258,8 +277,9 @@ class Kernels:
         if out is None:
             out = np.empty_like(x)
         if self.threaded:
-            head = (x, out, self.n, self.code, self.delta, *self._args[:10])
-            _rhs_into_par(*head, self.merged_pairs(x), self.cut, self._chunks)
+            lp = self.local_pairs(x)
+            head = (x, out, lp.order, lp.xs, lp.outs, self.n, self.code, lp.delta, *lp.arrays)
+            _rhs_into_par(*head, lp.near, self.cut, self._chunks)
         elif self._threaded_rows():
             rows = self._pair_rows(x)
             head = (x, out, self.n, self.code, self.delta, *self._args)
@@ -433,9 +453,9 @@ class Kernels:
         and leave the list.
 
         For n > 64 it also skips the gap kernel while the answer is provably the cap. Every gap
-        (wall, obstacle, body pair, the own-platform side gap) moves by at most twice the
-        largest displacement d of any centre. So once the smallest listed gap at x_ref exceeds
-        the cap by m, every listed gap at x is above the cap while 2 d < m (less
+        (wall, obstacle, body pair, the own-platform side gap) moves by at most the sum d of
+        the two largest displacements of any centres. So once the smallest listed gap at x_ref
+        exceeds the cap by m, every listed gap at x is above the cap while d < m (less
         EVENT_CLEAR_SLACK), and the pairs not listed are beyond contact + cap while the list
         holds: the value is exactly EVENT_GAP_CAP, as the kernel would give. No contact can be
         missed; ``event_calls`` and ``event_kernel_calls`` count the calls and the kernel runs.
@@ -450,8 +470,7 @@ class Kernels:
             lists = self._verlet(x, "event", self._max_reach + EVENT_GAP_CAP, EVENT_SKIN)[0]
             clear = self._clear
             if clear is not None and clear[2] is lists:
-                moved = _max_move2_par if self.threaded else _max_move2
-                if moved(x, clear[0]) < (0.5 * clear[1]) ** 2:
+                if _two_largest_moves(x, clear[0]) < clear[1]:
                     return EVENT_GAP_CAP
         self.event_kernel_calls += 1
         smallest = _min_gap_par if self.threaded else _min_gap

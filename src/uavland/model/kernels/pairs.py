@@ -299,14 +299,22 @@ def _max_move2(x, ref):
     return worst
 
 
-@_pjit
-def _max_move2_par(x, ref):
-    """:func:`_max_move2` on numba's threads (the same number)."""
+@_jit
+def _two_largest_moves(x, ref):
+    """The sum of the two largest displacements (m) of UAV or platform centres between states
+    x and ref: no distance between two centres has changed by more."""
     n = x.shape[0] // 12
-    move = np.empty(2 * n)
-    for row in nb.prange(2 * n):
-        move[row] = _move2(x, ref, row, n)
-    return move.max()
+    first = 0.0
+    second = 0.0
+    for row in range(2 * n):
+        d2 = _move2(x, ref, row, n)
+        if d2 > second:
+            if d2 > first:
+                second = first
+                first = d2
+            else:
+                second = d2
+    return np.sqrt(first) + np.sqrt(second)
 
 
 @_jit

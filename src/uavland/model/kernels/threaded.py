@@ -127,8 +127,16 @@ def _merge_pairs(uav, uav_gain, platform, platform_gain, n):
 
 
 @_pjit
-def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr, cut, buf):
-    """:func:`_rhs_into` with an interaction radius, on numba's threads.
+def _rhs_into_par(
+    x_in, out_in, order, x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, pr,
+    cut, buf,
+):  # fmt: skip
+    """:func:`_rhs_into` with an interaction radius, on numba's threads, in a local numbering.
+
+    x_in, out_in (12 n,): the state and its RHS (written) in the scenario's numbering; order
+    (n,): local pair r is pair order[r] (``local.LocalPairs``); x, out (12 n,): work arrays,
+    the state and RHS in the local numbering; delta, the per-pair arrays (rp ... vs) and pr
+    in the local numbering too.
 
     pr: (pairs (K, 2), mask (K,), gains (K, 4)) from :func:`_merge_pairs`, with
     avoid_other_platforms also the pair list's CROSS slots (cross (K', 2), kappa (K',): UAV i
@@ -136,6 +144,9 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
     (PAIR_CHUNKS, n, 8): work buffer, overwritten. Each listed pair does both of its kinds in
     one visit, and row i of buf holds both bodies of pair i, which keeps the memory traffic
     low (measured 1.5 ms against 1.9 ms for the pair terms of one list per kind at n = 10,000)."""
+    for r in nb.prange(n):
+        for c in range(12):
+            x[12 * r + c] = x_in[12 * order[r] + c]
     relative = law == 2
     law = 0 if relative else law  # the relative law is assembled from the exact gradient
     f = np.empty((2 * n, 3))
@@ -203,6 +214,9 @@ def _rhs_into_par(x, out, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, v
             _rhs_row_relative(x, out, i, n, delta, f)
         else:
             _rhs_row(x, out, i, n, delta, f)
+    for r in nb.prange(n):
+        for c in range(12):
+            out_in[12 * order[r] + c] = out[12 * r + c]
 
 
 # -- the all-pairs row sums on numba's threads (no cut, from forces.ROW_SUM_MIN_N pairs) --------

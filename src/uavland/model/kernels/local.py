@@ -1,0 +1,176 @@
+"""The threaded RHS's pairs: the cut's list in a local numbering, filtered to the near pairs.
+
+Two things make the threaded RHS (``threaded._rhs_into_par``) cheaper at large n, and neither
+changes what it computes (only the order in which the pair terms are added):
+
+* **A local numbering.** The pairs are numbered along the ground (:func:`local_order`), so a
+  pair term finds both of its bodies' rows near those of the terms before it in memory. In the
+  scenario's own numbering (random for ``scenarios.random``), most partners are far away.
+* **The near pairs.** The cut's Verlet list holds the pairs closer than R + skin (skin R / 4)
+  where it was built, and about 40 % of them are beyond R at any moment: their terms are zero
+  but still cost the loads and the test. :meth:`LocalPairs.filter` keeps the pairs closer than
+  R + near skin at a state, and ``Kernels._local_pairs`` filters again once a body has moved
+  half the near skin (see there for why that is exact).
+
+Measured at n = 10,000 with R = 60 m and avoid_other_platforms, at the saved state t = 200 s
+of the ``run.py --huge`` case (2 threads): the RHS call took 7.4 ms on the whole list in the
+scenario's numbering, 6.0 ms on the near pairs, 4.7 ms on the near pairs renumbered.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavland.model.kernels._jit import _jit
+from uavland.model.kernels.bundles import (
+    CROSS,
+    CROSS_GAIN,
+    PLATFORM,
+    PLATFORM_GAIN,
+    UAV,
+    UAV_GAIN,
+)
+from uavland.model.kernels.threaded import _merge_pairs
+
+__all__ = ["LocalPairs", "local_order", "BODY_ARRAYS"]
+
+# the ModelArrays[:10] slots with a row per pair (renumbered); the others are shared
+BODY_ARRAYS = (0, 1, 2, 6, 7, 8, 9)
+
+
+def local_order(x: np.ndarray, n: int, cell: float) -> np.ndarray:
+    """order (n,): a local numbering of the pairs at state x, local pair r being pair
+    order[r]. By squares of side ``cell`` (m) of the platforms' ground positions (x, y),
+    column after column, every other column run backwards (a serpentine), so that the pairs
+    in one square and in the squares next to it get nearby numbers."""
+    ground = x.reshape(n, 4, 3)[:, 2, :2]
+    square = np.floor((ground - ground.min(axis=0)) / cell).astype(np.int64)
+    rows = int(square[:, 1].max()) + 1
+    col, row = square[:, 0], square[:, 1]
+    key = col * rows + np.where(col % 2 == 0, row, rows - 1 - row)
+    return np.argsort(key, kind="stable")
+
+
+@_jit
+def _by_first(idx, rank):
+    """(the pairs idx (K, 2) renumbered, (rank[i], rank[j]); rows (K,)): row k of the result
+    is row rows[k] of idx, in the order of the renumbered first index (a stable counting
+    sort)."""
+    n = rank.shape[0]
+    K = idx.shape[0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    for k in range(K):
+        start[rank[idx[k, 0]] + 1] += 1
+    for r in range(n):
+        start[r + 1] += start[r]
+    rows = np.empty(K, dtype=np.int64)
+    out = np.empty((K, 2), dtype=np.int64)
+    for k in range(K):
+        a = rank[idx[k, 0]]
+        at = start[a]
+        start[a] += 1
+        rows[at] = k
+        out[at, 0] = a
+        out[at, 1] = rank[idx[k, 1]]
+    return out, rows
+
+
+@_jit
+def _gather_rows(x, order, out):
+    """out[12 r : 12 r + 12] = x[12 order[r] : ...]: state x (12 n,) in the local numbering."""
+    for r in range(order.shape[0]):
+        for c in range(12):
+            out[12 * r + c] = x[12 * order[r] + c]
+
+
+@_jit
+def _dist2(x, i, off_i, j, off_j):
+    d2 = 0.0
+    for a in range(3):
+        t = x[12 * i + off_i + a] - x[12 * j + off_j + a]
+        d2 += t * t
+    return d2
+
+
+@_jit
+def _near_merged(x, idx, mask, gain, r2):
+    """The rows of a merged list (idx (K, 2), mask (K,), gains (K, 4); see
+    ``threaded._merge_pairs``) with a kind closer than sqrt(r2) at state x, in order, each
+    mask keeping the bits of its kinds that are that close."""
+    K = idx.shape[0]
+    out_idx = np.empty((K, 2), dtype=np.int64)
+    out_mask = np.empty(K, dtype=np.int64)
+    out_gain = np.empty((K, 4))
+    m = 0
+    for k in range(K):
+        i = idx[k, 0]
+        j = idx[k, 1]
+        bits = 0
+        if mask[k] & 1 and _dist2(x, i, 0, j, 0) < r2:
+            bits |= 1
+        if mask[k] & 2 and _dist2(x, i, 6, j, 6) < r2:
+            bits |= 2
+        if bits:
+            out_idx[m, 0] = i
+            out_idx[m, 1] = j
+            out_mask[m] = bits
+            for c in range(4):
+                out_gain[m, c] = gain[k, c]
+            m += 1
+    return out_idx[:m].copy(), out_mask[:m].copy(), out_gain[:m].copy()
+
+
+@_jit
+def _near_cross(x, cross, kappa, r2):
+    """The (UAV i, platform j) rows of cross (K, 2) with their kappa (K,) whose centres are
+    closer than sqrt(r2) at state x, in order."""
+    K = cross.shape[0]
+    out = np.empty((K, 2), dtype=np.int64)
+    out_kappa = np.empty(K)
+    m = 0
+    for k in range(K):
+        if _dist2(x, cross[k, 0], 0, cross[k, 1], 6) < r2:
+            out[m, 0] = cross[k, 0]
+            out[m, 1] = cross[k, 1]
+            out_kappa[m] = kappa[k]
+            m += 1
+    return out[:m].copy(), out_kappa[:m].copy()
+
+
+class LocalPairs:
+    """The cut's pair list ``pl`` (with gains; ``Kernels.pairs``) for the threaded RHS: in the
+    local numbering of :func:`local_order` at state x, both kinds merged into one list
+    (``threaded._merge_pairs``), and the model's per-pair arrays and damping renumbered with it.
+
+    Attributes: ``cut_list`` (the list it was made from), ``order``, ``delta`` (2 n, 3),
+    ``arrays`` (ModelArrays[:10]), ``near`` (the RHS's pairs after :meth:`filter`),
+    ``near_at`` (the state that filtered them) and two (12 n,) work arrays ``xs``, ``outs``.
+    """
+
+    def __init__(self, x, n: int, pl: tuple, arrays: tuple, delta, cell: float):
+        order = local_order(x, n, cell)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(n)
+        self.cut_list, self.order = pl, order
+        self.delta = np.ascontiguousarray(np.concatenate([delta[order], delta[n + order]]))
+        self.arrays = tuple(
+            np.ascontiguousarray(a[order]) if k in BODY_ARRAYS else a for k, a in enumerate(arrays)
+        )
+        u, ru = _by_first(pl[UAV], rank)
+        v, rv = _by_first(pl[PLATFORM], rank)
+        self._merged = _merge_pairs(u, pl[UAV_GAIN][ru], v, pl[PLATFORM_GAIN][rv], n)
+        self._cross = None
+        if len(pl) > CROSS:  # avoid_other_platforms
+            c, rc = _by_first(pl[CROSS], rank)
+            self._cross = (c, pl[CROSS_GAIN][rc])
+        self.xs, self.outs = np.empty(12 * n), np.empty(12 * n)
+        self.near = self.near_at = None
+
+    def filter(self, x: np.ndarray, radius: float) -> None:
+        """Keep, as ``near``, the pairs (of each kind) closer than ``radius`` at state x."""
+        _gather_rows(x, self.order, self.xs)
+        r2 = float(radius) ** 2
+        near = _near_merged(self.xs, *self._merged, r2)
+        if self._cross is not None:
+            near += _near_cross(self.xs, *self._cross, r2)
+        self.near, self.near_at = near, x.copy()
