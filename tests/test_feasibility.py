@@ -151,3 +151,20 @@ def test_check_cli_exit_codes(paper, tmp_path, capsys):
     assert cli.main(["check", "paper", "--json"]) == cli.EXIT_OK
     data = json.loads(capsys.readouterr().out)
     assert data["feasible"] is True and data["items"][0]["name"] == "uav_accel"
+
+
+def test_cut_run_accelerations_are_the_models_commanded_ones():
+    """With an interaction radius the diagnostics give no accelerations: simulate() takes them
+    from the compiled xdot it also makes for the dense output, and they are the commanded
+    accelerations -(delta v + f) of the numpy law at every sample (the cut is far beyond
+    every pair here, so the cut law is the paper's)."""
+    from uavland.feasibility import commanded_acceleration
+    from uavland.model.control import get_law
+
+    sc = uavland.scenarios.random(6, 2, seed=3)
+    r = uavland.simulate(sc, t_end=5.0, interaction_radius=1e4, max_points=12)
+    law = get_law(r.law)
+    expected = commanded_acceleration(r.y, sc.params, law)  # numpy, no kernels
+    scale = np.max(np.abs(expected))
+    assert r.accel.shape == expected.shape
+    assert np.max(np.abs(r.accel - expected)) <= 1e-9 * scale

@@ -185,9 +185,14 @@ def simulate(
         )
     diag = evaluate_trajectory(out.y, params, control, model=model)
     dense = out.dense
+    # the compiled xdot at every sample, made once for the dense output and the accelerations
+    xdot = None
+    wanted = dense is None and out.t.size >= 2 or diag.accel is None and sampled is None
+    if model is not None and wanted:
+        xdot = np.stack([model.rhs(x) for x in out.y])
     if dense is None and out.t.size >= 2 and model is not None:
         # thinned samples: cubic Hermite through them with the compiled xdot (else Result's own)
-        dense = HermiteDense(out.t, out.y, np.stack([model.rhs(x) for x in out.y]), None)
+        dense = HermiteDense(out.t, out.y, xdot, None)
     draft = Result(
         scenario=scenario,
         law=control.name,
@@ -214,7 +219,7 @@ def simulate(
         model=model,
         pairing=pairing,
         sample_summary=None if sampled is None else sampled.summary,
-        accel=_commanded(out.y, params, control, interaction_radius, model, diag, sampled),
+        accel=_commanded(out.y, params, control, interaction_radius, model, diag, sampled, xdot),
     )
     status, message = _outcome(out, draft)
     if sampled is not None:
@@ -228,13 +233,18 @@ def simulate(
     return result
 
 
-def _commanded(y, params, control, interaction_radius, model, diag, sampled) -> np.ndarray:
+def _commanded(y, params, control, interaction_radius, model, diag, sampled, xdot) -> np.ndarray:
     """The commanded accelerations (T, 2 n, 3) of the run: the sampled loop's, else those the
-    compiled diagnostics computed with L (the same values to rounding), else computed here."""
+    compiled diagnostics computed with L (the same values to rounding), else the velocity rows
+    of the compiled xdot at the samples (what ``commanded_acceleration`` computes from the
+    model), else computed here."""
     if sampled is not None:
         return sampled.accel
     if diag.accel is not None:
         return diag.accel
+    if xdot is not None:
+        rows = xdot.reshape(xdot.shape[0], params.n, 4, 3)
+        return np.concatenate([rows[:, :, 1], rows[:, :, 3]], axis=1)
     return commanded_acceleration(y, params, control, interaction_radius, model=model)
 
 
