@@ -85,6 +85,8 @@ def _gather_rows(x, order, out):
 
 @_jit
 def _dist2(x, i, off_i, j, off_j):
+    """Squared distance of the bodies at x[12 i + off_i] and x[12 j + off_j] (0 a UAV, 6 a
+    platform)."""
     d2 = 0.0
     for a in range(3):
         t = x[12 * i + off_i + a] - x[12 * j + off_j + a]
