@@ -161,3 +161,18 @@ def test_the_printed_law_has_no_shaping(paper):
     s = _shaped(paper, {"uav_radius": 1.0})
     with pytest.raises(ValueError, match="attraction"):
         uavland.simulate(s, law="paper")
+
+
+def test_threaded_rhs_of_a_shaped_scenario_matches_the_serial_one():
+    """The threaded RHS renumbers the target rows, which carry the shaping's columns
+    (kernels.local): the same RHS as the serial kernel to rounding."""
+    sc = _shaped(grid_scenario(40, False, seed=7))
+    x = perturbed_state(sc, seed=8)
+    serial = Kernels(sc.params, "exact", interaction_radius=60.0, threaded=False)
+    threaded = Kernels(sc.params, "exact", interaction_radius=60.0, threaded=True)
+    assert threaded.shaped
+    want = serial.rhs(x)
+    scale = np.max(np.abs(want))
+    assert np.max(np.abs(threaded.rhs(x) - want)) <= 1e-12 * scale
+    plain = Kernels(grid_scenario(40, False, seed=7).params, "exact", interaction_radius=60.0)
+    assert np.max(np.abs(plain.rhs(x) - want)) > 1e-6 * scale  # the shaping acts here
