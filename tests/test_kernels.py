@@ -518,3 +518,17 @@ def test_fast_body_fields_match_the_body_field():
         )
         want = np.array(_body_field(x, 12 * i + 6 * body, *args, G[row], False)[:4])
         assert np.max(np.abs(got[row] - want)) <= ROUNDING * np.max(np.abs(want)), row
+
+
+def test_two_largest_moves_is_the_sum_of_the_two_largest_displacements():
+    from uavland.model.kernels.pairs import _two_largest_moves
+
+    rng = np.random.default_rng(4)
+    n = 7
+    ref = rng.normal(size=12 * n)
+    x = ref + rng.normal(size=12 * n)
+    blocks = (x - ref).reshape(n, 4, 3)
+    moves = np.linalg.norm(np.concatenate([blocks[:, 0], blocks[:, 2]]), axis=1)  # centres only
+    top = np.sort(moves)[-2:]
+    assert _two_largest_moves(x, ref) == pytest.approx(top.sum(), rel=1e-14)
+    assert _two_largest_moves(ref, ref) == 0.0

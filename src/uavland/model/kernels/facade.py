@@ -63,7 +63,7 @@ EVENT_CLEAR_SLACK = 1e-6
 # the centres closer than this (metres) where that provably holds the smallest gap
 DIAG_GAP_RADIUS = 50.0
 # the threaded RHS's pairs: those of the cut's list closer than R (1 + NEAR_SKIN), filtered again
-# once a body has moved half of NEAR_SKIN R (see Kernels.local_pairs)
+# once the two largest displacements add up to NEAR_SKIN R (see Kernels.local_pairs)
 NEAR_SKIN = 0.05
 
 
