@@ -76,29 +76,24 @@ def _by_first(idx, rank):
 
 
 @_jit
-def _gather_rows(x, order, out):
-    """out[12 r : 12 r + 12] = x[12 order[r] : ...]: state x (12 n,) in the local numbering."""
-    for r in range(order.shape[0]):
-        for c in range(12):
-            out[12 * r + c] = x[12 * order[r] + c]
-
-
-@_jit
-def _dist2(x, i, off_i, j, off_j):
-    """Squared distance of the bodies at x[12 i + off_i] and x[12 j + off_j] (0 a UAV, 6 a
-    platform)."""
+def _dist2(x, order, i, off_i, j, off_j):
+    """Squared distance at state x (the scenario's numbering) of local pairs i and j's bodies
+    at offsets off_i and off_j (0 the UAV, 6 the platform), local pair r being pair
+    order[r]."""
+    bi = 12 * order[i] + off_i
+    bj = 12 * order[j] + off_j
     d2 = 0.0
     for a in range(3):
-        t = x[12 * i + off_i + a] - x[12 * j + off_j + a]
+        t = x[bi + a] - x[bj + a]
         d2 += t * t
     return d2
 
 
 @_jit
-def _near_merged(x, idx, mask, gain, r2):
-    """The rows of a merged list (idx (K, 2), mask (K,), gains (K, 4); see
-    ``threaded._merge_pairs``) with a kind closer than sqrt(r2) at state x, in order, each
-    mask keeping the bits of its kinds that are that close."""
+def _near_merged(x, order, idx, mask, gain, r2):
+    """The rows of a merged list in the local numbering of order (idx (K, 2), mask (K,),
+    gains (K, 4); see ``threaded._merge_pairs``) with a kind closer than sqrt(r2) at state x,
+    in order, each mask keeping the bits of its kinds that are that close."""
     K = idx.shape[0]
     out_idx = np.empty((K, 2), dtype=np.int64)
     out_mask = np.empty(K, dtype=np.int64)
@@ -108,9 +103,9 @@ def _near_merged(x, idx, mask, gain, r2):
         i = idx[k, 0]
         j = idx[k, 1]
         bits = 0
-        if mask[k] & 1 and _dist2(x, i, 0, j, 0) < r2:
+        if mask[k] & 1 and _dist2(x, order, i, 0, j, 0) < r2:
             bits |= 1
-        if mask[k] & 2 and _dist2(x, i, 6, j, 6) < r2:
+        if mask[k] & 2 and _dist2(x, order, i, 6, j, 6) < r2:
             bits |= 2
         if bits:
             out_idx[m, 0] = i
@@ -123,15 +118,15 @@ def _near_merged(x, idx, mask, gain, r2):
 
 
 @_jit
-def _near_cross(x, cross, kappa, r2):
-    """The (UAV i, platform j) rows of cross (K, 2) with their kappa (K,) whose centres are
-    closer than sqrt(r2) at state x, in order."""
+def _near_cross(x, order, cross, kappa, r2):
+    """The (UAV i, platform j) rows of cross (K, 2) (local numbering) with their kappa (K,)
+    whose centres are closer than sqrt(r2) at state x, in order."""
     K = cross.shape[0]
     out = np.empty((K, 2), dtype=np.int64)
     out_kappa = np.empty(K)
     m = 0
     for k in range(K):
-        if _dist2(x, cross[k, 0], 0, cross[k, 1], 6) < r2:
+        if _dist2(x, order, cross[k, 0], 0, cross[k, 1], 6) < r2:
             out[m, 0] = cross[k, 0]
             out[m, 1] = cross[k, 1]
             out_kappa[m] = kappa[k]
@@ -170,9 +165,8 @@ class LocalPairs:
 
     def filter(self, x: np.ndarray, radius: float) -> None:
         """Keep, as ``near``, the pairs (of each kind) closer than ``radius`` at state x."""
-        _gather_rows(x, self.order, self.xs)
         r2 = float(radius) ** 2
-        near = _near_merged(self.xs, *self._merged, r2)
+        near = _near_merged(x, self.order, *self._merged, r2)
         if self._cross is not None:
-            near += _near_cross(self.xs, *self._cross, r2)
+            near += _near_cross(x, self.order, *self._cross, r2)
         self.near, self.near_at = near, x.copy()
