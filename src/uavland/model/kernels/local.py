@@ -13,8 +13,9 @@ changes what it computes (only the order in which the pair terms are added):
   half the near skin (see there for why that is exact).
 
 Measured at n = 10,000 with R = 60 m and avoid_other_platforms, at the saved state t = 200 s
-of the ``run.py --huge`` case (2 threads): the RHS call took 7.4 ms on the whole list in the
-scenario's numbering, 6.0 ms on the near pairs, 4.7 ms on the near pairs renumbered.
+of the ``run.py --huge`` case (2 threads, best of 30): the RHS call took 7.5 ms on the whole
+list in the scenario's numbering, 6.0 ms on the near pairs, 4.25 ms on the near pairs
+renumbered (docs/performance.md, issue 15's third session, has the other states).
 """
 
 from __future__ import annotations
