@@ -66,15 +66,20 @@ def commanded_acceleration(
         code, args, pairs, cut = kernel_arguments(model)
         y = np.ascontiguousarray(y)
         return law_rows(y, n, code, args, pairs, cut, model.delta, model.planar)
+    if model is not None:
+        return rhs_accelerations(np.stack([model.rhs(x) for x in y]))
     out = np.empty((y.shape[0], 2 * n, 3))
     for k, x in enumerate(y):
-        if model is None:
-            out[k] = accelerations(x, params, law)
-        else:
-            s = unpack(model.rhs(x))
-            out[k, :n] = s.uav_vel
-            out[k, n:] = s.platform_vel
+        out[k] = accelerations(x, params, law)
     return out
+
+
+def rhs_accelerations(xdot: np.ndarray) -> np.ndarray:
+    """(T, 2 n, 3) m/s^2: the commanded accelerations in closed-loop xdot rows (T, 12 n), the
+    derivatives of the velocities (UAVs, then platforms), as :func:`commanded_acceleration`
+    orders them."""
+    s = unpack(xdot)
+    return np.concatenate([s.uav_vel, s.platform_vel], axis=-2)
 
 
 def time_over(t: np.ndarray, values: np.ndarray, limit: float, *, hold: bool = False) -> np.ndarray:

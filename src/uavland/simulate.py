@@ -8,7 +8,7 @@ import numpy as np
 
 from uavland.backends._record import HermiteDense
 from uavland.backends.base import RunOutput, SaveAt, get_backend
-from uavland.feasibility import commanded_acceleration
+from uavland.feasibility import commanded_acceleration, rhs_accelerations
 from uavland.integrate import integrate
 from uavland.metrics import LandingCriteria, evaluate_trajectory
 from uavland.model.control import ControlLaw, get_law
@@ -186,11 +186,11 @@ def simulate(
     diag = evaluate_trajectory(out.y, params, control, model=model)
     dense = out.dense
     # the compiled xdot at every sample, made once for the dense output and the accelerations
+    hermite = dense is None and out.t.size >= 2
     xdot = None
-    wanted = dense is None and out.t.size >= 2 or diag.accel is None and sampled is None
-    if model is not None and wanted:
+    if model is not None and (hermite or (diag.accel is None and sampled is None)):
         xdot = np.stack([model.rhs(x) for x in out.y])
-    if dense is None and out.t.size >= 2 and model is not None:
+    if hermite and model is not None:
         # thinned samples: cubic Hermite through them with the compiled xdot (else Result's own)
         dense = HermiteDense(out.t, out.y, xdot, None)
     draft = Result(
@@ -243,8 +243,7 @@ def _commanded(y, params, control, interaction_radius, model, diag, sampled, xdo
     if diag.accel is not None:
         return diag.accel
     if xdot is not None:
-        rows = xdot.reshape(xdot.shape[0], params.n, 4, 3)
-        return np.concatenate([rows[:, :, 1], rows[:, :, 3]], axis=1)
+        return rhs_accelerations(xdot)
     return commanded_acceleration(y, params, control, interaction_radius, model=model)
 
 
