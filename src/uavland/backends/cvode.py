@@ -4,14 +4,16 @@ Two linear-solver set-ups for the Newton iteration of each implicit step:
 
 * ``"cvode-dense"``: dense direct solve with the analytic closed-loop Jacobian from
   :mod:`uavland.model.kernels` (the fastest choice for small n);
-* ``"cvode-krylov"``: Jacobian-free Newton-Krylov: GMRES with Jacobian-vector products by
-  difference quotients of the compiled RHS, preconditioned by the exact per-pair 12 x 12
+* ``"cvode-krylov"``: Newton-Krylov: GMRES preconditioned by the exact per-pair 12 x 12
   diagonal blocks of the Jacobian, (I - gamma J_ii)^-1, applied through its 6 x 6 Schur
   complement on the velocities (:func:`~uavland.model.kernels.block_schur_factor`). The
   stiff part of the problem (delta_i6 = 1e6, walls, attraction) lives inside those blocks;
   the pair couplings left out are weak, so GMRES converges in a few iterations. Memory and
   work are O(n) per Krylov vector plus the O(K) pair loop of the RHS, where a dense LU would
-  be O(n^3).
+  be O(n^3). GMRES's Jacobian-vector products (``jv``) are difference quotients of the
+  compiled RHS (Jacobian-free; the default without an interaction radius) or, with one, the
+  block Jacobian itself, which needs no RHS call but makes the Newton iteration inexact, so
+  that run takes tighter tolerances (:data:`JV_BLOCKS_TOL`).
 
 Collision and boundary events: one CVODE root function, min(smallest surface gap, 1 m)
 (:meth:`~uavland.model.kernels.Kernels.event_gap`; continuous, zero exactly at a contact).
@@ -89,6 +91,16 @@ COMPILED_MAX_N = 64
 # benchmarks/results.json).
 KRYLOV_MIN_N = 16
 
+# GMRES's Jacobian-vector products (integrate_cvode's jv). "dq": difference quotients of the
+# RHS, one RHS call each. "blocks": the per-pair block Jacobian that the preconditioner is made
+# of, so no RHS call, but it leaves out the couplings between pairs: the Newton iteration is
+# then inexact, and at the same tolerances its errors were ~3x those of "dq" (random n = 100,
+# R = 60, 6 seeds, against rtol 1e-10). It runs at JV_BLOCKS_TOL times the tolerances, where
+# its errors are below dq's (median 2.3 against 4.1 (rtol |x| + atol)). The default is "blocks"
+# with an interaction radius (few couplings; n = 10,000: 1.5x faster) and "dq" without one
+# (all pairs couple: 20-30 % more steps at n = 200-1000).
+JV_BLOCKS_TOL = 0.5
+
 
 class CvodeBackend(Backend):
     """SUNDIALS CVODE BDF on the compiled model: dense LU for n < KRYLOV_MIN_N, else GMRES."""
@@ -149,6 +161,7 @@ def integrate_cvode(
     progress: Callable[[float], None] | None = None,
     krylov_dim: int = 12,
     compiled: bool | None = None,
+    jv: str | None = None,
 ):
     """Integrate with CVODE BDF (``linear``: "dense" or "krylov") on the compiled model.
 
@@ -156,9 +169,12 @@ def integrate_cvode(
     (:mod:`uavland.backends.cvode_jit`; the same steps and bits, no Python per step). None
     (default): wherever it applies (:func:`compiled_applies`); False: always scikit-sundae's
     Python callbacks; True: ValueError where it does not apply.
+    jv: GMRES's Jacobian-vector products with ``linear="krylov"``: "blocks", the block
+    Jacobian the preconditioner is made of (no RHS call; see :data:`JV_BLOCKS_DEFAULT`), or
+    "dq", difference quotients of the RHS (one RHS call each); None: the default for the model.
     Returns a :class:`~uavland.backends.base.RunOutput` (``solver`` "cvode-<linear>").
     """
-    from sksundae.cvode import CVODE, CVODEPrecond
+    from sksundae.cvode import CVODE, CVODEJacTimes, CVODEPrecond
 
     x0 = np.ascontiguousarray(x0, dtype=float)
     every_step = t_eval is None and max_points is None
@@ -187,9 +203,11 @@ def integrate_cvode(
 
     events.terminal = [True]
     events.direction = [-1]
+    jv = (default_jv(model) if jv is None else jv) if linear == "krylov" else None
+    scale = TOL_SCALE * (JV_BLOCKS_TOL if jv == "blocks" else 1.0)
     options = dict(
-        rtol=rtol * TOL_SCALE,
-        atol=atol * TOL_SCALE,
+        rtol=rtol * scale,
+        atol=atol * scale,
         method="BDF",
         eventsfn=events,
         num_events=1,
@@ -210,6 +228,7 @@ def integrate_cvode(
                 jnew[0] = 0
             else:
                 store["blocks"] = model.block_jacobian(y)
+                store["product"] = model.block_product(store["blocks"])
                 store["nje"] += 1
                 jnew[0] = 1
             # (I - gamma J_ii)^-1 through the 6 x 6 Schur complement (exact; see kernels)
@@ -221,6 +240,15 @@ def integrate_cvode(
         options.update(
             linsolver="gmres", krylov_dim=krylov_dim, precond=CVODEPrecond(psetup, psolve)
         )
+        if jv == "blocks":
+            # J v ~ blockdiag(J_ii) v with the blocks of the last psetup (CVODE calls it before
+            # the first solve, and again with jok False when a Newton iteration fails)
+            def jtimes(_t, _y, _yp, v, Jv):
+                store["product"](v, Jv)
+
+            options.update(jactimes=CVODEJacTimes(None, jtimes))
+        elif jv != "dq":
+            raise ValueError(f"jv: 'blocks' or 'dq', got {jv!r}")
     else:
         raise ValueError(f"linear: 'dense' or 'krylov', got {linear!r}")
 
@@ -231,6 +259,11 @@ def integrate_cvode(
         save = SaveAt(t_eval=t_eval, max_points=max_points)
         run = _solve_step_by_step(solver, model, x0, t_end, save, progress)
     return _output(run, model, calls[0], store["nje"], f"cvode-{linear}")
+
+
+def default_jv(model: Kernels) -> str:
+    """GMRES's Jacobian-vector products for ``jv=None`` (see :func:`integrate_cvode`)."""
+    return "dq" if model.interaction_radius is None else "blocks"
 
 
 def compiled_applies(model: Kernels) -> bool:

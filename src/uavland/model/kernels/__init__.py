@@ -57,6 +57,7 @@ from uavland.model.kernels.facade import (
 from uavland.model.kernels.pairs import neighbour_pairs
 from uavland.model.kernels.precond import (
     block_apply,
+    block_apply_par,
     block_inverse,
     block_schur_apply,
     block_schur_apply_par,
@@ -80,6 +81,7 @@ __all__ = [
     "neighbour_pairs",
     "block_inverse",
     "block_apply",
+    "block_apply_par",
     "block_schur_factor",
     "block_schur_apply",
     "block_schur_factor_par",

@@ -32,6 +32,8 @@ from uavland.model.kernels.planar import (
     planar_preconditioner,
 )
 from uavland.model.kernels.precond import (
+    block_apply,
+    block_apply_par,
     block_schur_apply,
     block_schur_apply_par,
     block_schur_factor,
@@ -436,6 +438,12 @@ class Kernels:
             return lambda r, z: block_schur_apply_par(sinv, cvp, gamma, r, z)
         sinv, cvp = block_schur_factor(blocks, gamma)
         return lambda r, z: block_schur_apply(sinv, cvp, gamma, r, z)
+
+    def block_product(self, blocks: np.ndarray):
+        """blockdiag(blocks) (n, 12, 12) times a vector, as a product(v, out) function (out
+        (12 n,) written): CVODE-Krylov's Jacobian-vector product with ``jv="blocks"``."""
+        apply = block_apply_par if self.threaded else block_apply
+        return lambda v, out: apply(blocks, v, out)
 
     def min_gap(self, x: np.ndarray) -> float:
         """The smallest surface gap (m) of state x (walls, obstacles, other bodies)."""

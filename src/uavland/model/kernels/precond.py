@@ -31,6 +31,18 @@ def block_apply(inv, r, z):
             z[12 * i + a] = s
 
 
+@_pjit
+def block_apply_par(inv, r, z):
+    """:func:`block_apply` on numba's threads (bitwise the same)."""
+    n = inv.shape[0]
+    for i in nb.prange(n):
+        for a in range(12):
+            s = 0.0
+            for b in range(12):
+                s += inv[i, a, b] * r[12 * i + b]
+            z[12 * i + a] = s
+
+
 # The per-pair block preconditioner through its Schur complement. In slot order
 # P = (uav_pos, platform_pos), V = (uav_vel, platform_vel) a closed-loop block is
 # J_ii = [[0, I], [J_vp, J_vv]], so I - gamma J_ii = [[I, -gamma I], [-gamma J_vp, I - gamma J_vv]]
