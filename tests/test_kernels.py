@@ -532,3 +532,26 @@ def test_two_largest_moves_is_the_sum_of_the_two_largest_displacements():
     top = np.sort(moves)[-2:]
     assert _two_largest_moves(x, ref) == pytest.approx(top.sum(), rel=1e-14)
     assert _two_largest_moves(ref, ref) == 0.0
+
+
+def test_filled_pair_gains_are_the_gathered_ones():
+    from uavland.model.kernels.pairs import off_diagonal_value
+
+    sc = uavland.scenarios.random(40, 5, seed=1, avoid_other_platforms=True)
+    filled = Kernels(sc.params, interaction_radius=60.0)
+    assert filled._gain_values == [5.0, 5.0, 5.0]  # Table I's zeta, psi; kappa's default
+    gathered = Kernels(sc.params, interaction_radius=60.0)
+    gathered._gain_values = [np.nan] * 3
+    x = sc.initial_state()
+    a, b = filled.pairs(x), gathered.pairs(x)
+    assert len(a) == len(b) == 8  # with the CROSS slots
+    for slot_a, slot_b in zip(a, b, strict=True):
+        np.testing.assert_array_equal(slot_a, slot_b)
+    np.testing.assert_array_equal(filled.rhs(x), gathered.rhs(x))
+    # only the off-diagonal entries count; one different entry turns the fill off
+    m = np.full((4, 4), 2.5)
+    m[np.diag_indices(4)] = 0.0
+    assert off_diagonal_value(m) == 2.5
+    m[3, 1] = 2.0
+    assert np.isnan(off_diagonal_value(m))
+    assert np.isnan(off_diagonal_value(np.zeros((1, 1))))

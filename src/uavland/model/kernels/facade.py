@@ -21,8 +21,9 @@ from uavland.model.kernels.local import LocalPairs
 from uavland.model.kernels.pairs import (
     _all_cross,
     _all_pairs,
-    _gather_gain,
     _two_largest_moves,
+    off_diagonal_value,
+    pair_gains,
     verlet_lists,
 )
 from uavland.model.kernels.planar import (
@@ -135,6 +136,12 @@ class Kernels:
         self.event_kernel_calls = 0
         self._max_reach = 2.0 * max(p.uav_radius.max(), p.platform_radius.max())
         R = self.interaction_radius
+        # each gain matrix's one off-diagonal value (Table I's gains) or NaN: a cut's lists are
+        # rebuilt often, and filling their gains is cheaper than gathering them (pair_gains)
+        gains = (self._args.zeta, self._args.psi, self._kappa)
+        self._gain_values = [
+            np.nan if g is None or R is None else off_diagonal_value(g) for g in gains
+        ]
         if R is None:
             self.cut = np.array([-1.0, -1.0])
             every = _all_pairs(self.n)
@@ -183,11 +190,10 @@ class Kernels:
             cross = kappa = None
         else:
             cross = np.ascontiguousarray(cross, dtype=np.int64)
-            kappa = np.ascontiguousarray(self._kappa[cross[:, 0], cross[:, 1]])
-        return pair_list(
-            uav, _gather_gain(zeta, uav), platform, _gather_gain(psi, platform), zt, pt,
-            cross, kappa,
-        )  # fmt: skip
+            kappa = pair_gains(self._kappa, cross, self._gain_values[2], both=False)
+        gz = pair_gains(zeta, uav, self._gain_values[0])
+        gp = pair_gains(psi, platform, self._gain_values[1])
+        return pair_list(uav, gz, platform, gp, zt, pt, cross, kappa)
 
     # the pairs that interact at state x: all of them, or the neighbours within R
     def pairs(self, x: np.ndarray):

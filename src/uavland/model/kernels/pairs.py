@@ -334,6 +334,32 @@ def _gather_gain(gain, idx):
     return out
 
 
+@_jit
+def off_diagonal_value(gain):
+    """The off-diagonal entries' value of the (n, n) matrix gain if they are all equal (n >=
+    2), else NaN: then :func:`pair_gains` fills a list's gains instead of gathering them."""
+    n = gain.shape[0]
+    if n < 2:
+        return np.nan
+    value = gain[0, 1]
+    for i in range(n):
+        for j in range(n):
+            if i != j and gain[i, j] != value:
+                return np.nan
+    return value
+
+
+def pair_gains(gain: np.ndarray, idx: np.ndarray, value: float, both: bool = True):
+    """(gain_ij, gain_ji) (K, 2) of the pairs idx (K, 2), or gain_ij (K,) with both False:
+    ``value`` everywhere unless it is NaN (:func:`off_diagonal_value`), else gathered from
+    gain. A gather reads one cache line per entry: at n = 10,000 the three gain matrices are
+    2.4 GB, and gathering the cut's lists' gains took ~11 ms of each ~50 ms rebuild."""
+    if not np.isnan(value):
+        return np.full((idx.shape[0], 2) if both else idx.shape[0], value)
+    out = _gather_gain(gain, idx)
+    return out if both else np.ascontiguousarray(out[:, 0])
+
+
 def neighbour_pairs(pos: np.ndarray, radius: float | None) -> np.ndarray:
     """Unordered index pairs (K, 2), i < j, of rows of pos (m, 3) closer than ``radius``.
 
