@@ -9,7 +9,7 @@ import pytest
 import uavland
 from uavland.backends import cvode
 from uavland.backends.cvode import integrate_cvode
-from uavland.model.kernels import Kernels
+from uavland.model.kernels import Kernels, block_apply
 
 RADIUS = 60.0
 
@@ -29,6 +29,9 @@ def test_block_product_is_the_block_diagonal_times_the_vector(cut_scenario, thre
     model.block_product(blocks)(v, out)
     want = np.einsum("iab,ib->ia", blocks, v.reshape(-1, 12)).ravel()
     np.testing.assert_allclose(out, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+    serial = np.empty_like(v)
+    block_apply(blocks, v, serial)
+    np.testing.assert_array_equal(out, serial)  # the threaded product: the same bits
 
 
 def test_default_products_are_blocks_with_a_cut_and_quotients_without(cut_scenario):

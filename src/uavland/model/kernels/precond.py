@@ -19,28 +19,28 @@ def block_inverse(blocks, gamma):
     return inv
 
 
+@_inline
+def _block_apply_one(inv, r, z, i):
+    """z = inv[i] @ r on pair i's 12 slots."""
+    for a in range(12):
+        s = 0.0
+        for b in range(12):
+            s += inv[i, a, b] * r[12 * i + b]
+        z[12 * i + a] = s
+
+
 @_jit
 def block_apply(inv, r, z):
     """z (12 n,) = blockdiag(inv) @ r (12 n,); inv (n, 12, 12)."""
-    n = inv.shape[0]
-    for i in range(n):
-        for a in range(12):
-            s = 0.0
-            for b in range(12):
-                s += inv[i, a, b] * r[12 * i + b]
-            z[12 * i + a] = s
+    for i in range(inv.shape[0]):
+        _block_apply_one(inv, r, z, i)
 
 
 @_pjit
 def block_apply_par(inv, r, z):
     """:func:`block_apply` on numba's threads (bitwise the same)."""
-    n = inv.shape[0]
-    for i in nb.prange(n):
-        for a in range(12):
-            s = 0.0
-            for b in range(12):
-                s += inv[i, a, b] * r[12 * i + b]
-            z[12 * i + a] = s
+    for i in nb.prange(inv.shape[0]):
+        _block_apply_one(inv, r, z, i)
 
 
 # The per-pair block preconditioner through its Schur complement. In slot order
