@@ -97,8 +97,9 @@ KRYLOV_MIN_N = 16
 # then inexact, and at the same tolerances its errors were ~3x those of "dq" (random n = 100,
 # R = 60, 6 seeds, against rtol 1e-10). It runs at JV_BLOCKS_TOL times the tolerances, where
 # its errors are below dq's (median 2.3 against 4.1 (rtol |x| + atol)). The default is "blocks"
-# with an interaction radius (few couplings; n = 10,000: 1.5x faster) and "dq" without one
-# (all pairs couple: 20-30 % more steps at n = 200-1000).
+# with an interaction radius (few couplings; the 10,000-pair benchmark: 1.2-1.3x faster side
+# by side, 1.4x per step) and "dq" without one (all pairs couple: 20-30 % more steps at
+# n = 200-1000). docs/performance.md, "Issue 15 on 18 December, fourth session".
 JV_BLOCKS_TOL = 0.5
 
 
@@ -170,8 +171,9 @@ def integrate_cvode(
     (default): wherever it applies (:func:`compiled_applies`); False: always scikit-sundae's
     Python callbacks; True: ValueError where it does not apply.
     jv: GMRES's Jacobian-vector products with ``linear="krylov"``: "blocks", the block
-    Jacobian the preconditioner is made of (no RHS call; see :data:`JV_BLOCKS_DEFAULT`), or
-    "dq", difference quotients of the RHS (one RHS call each); None: the default for the model.
+    Jacobian the preconditioner is made of (no RHS call; run at :data:`JV_BLOCKS_TOL` times
+    the tolerances), or "dq", difference quotients of the RHS (one RHS call each); None:
+    :func:`default_jv` of the model.
     Returns a :class:`~uavland.backends.base.RunOutput` (``solver`` "cvode-<linear>").
     """
     from sksundae.cvode import CVODE, CVODEJacTimes, CVODEPrecond
