@@ -13,6 +13,7 @@ import uavland
 import uavland.scenarios
 from uavland.backends._record import HermiteDense
 from uavland.backends._steppoly import StepLagrange
+from uavland.model.kernels import Kernels
 
 sim = importlib.import_module("uavland.simulate")
 
@@ -67,3 +68,24 @@ def test_threshold_at_the_real_constants(n, every_step):
         assert isinstance(res.dense, StepLagrange)
     else:
         assert isinstance(res.dense, HermiteDense)
+
+
+@pytest.mark.parametrize(
+    "radius, motion, law",
+    [(60.0, "free", "exact"), (None, "planar", "exact"), (60.0, "free", "relative")],
+)
+def test_hermite_slopes_are_the_rhs(radius, motion, law):
+    """A thinned run's Hermite dense output takes its slopes from the diagnostics' commanded
+    accelerations (no RHS call per sample): the compiled RHS at each sample, to rounding,
+    with a cut, with the planar hold and under the relative law."""
+    sc = uavland.scenarios.random(6, 3, seed=4).model_copy(update={"platform_motion": motion})
+    res = uavland.simulate(
+        sc, law=law, t_end=20.0, rtol=1e-6, atol=1e-8, max_points=12, interaction_radius=radius
+    )
+    assert isinstance(res.dense, HermiteDense)
+    model = res._kernels or Kernels(sc.params, law)
+    want = np.stack([model.rhs(x) for x in res.y])
+    scale = np.abs(want).max(axis=0) + 1.0
+    assert np.max(np.abs(res.dense.yp - want) / scale) < 1e-12
+    if motion == "planar":
+        assert np.all(res.dense.yp[:, 8::12] == 0.0) and np.all(res.dense.yp[:, 11::12] == 0.0)

@@ -8,7 +8,7 @@ import numpy as np
 
 from uavland.backends._record import HermiteDense
 from uavland.backends.base import RunOutput, SaveAt, get_backend
-from uavland.feasibility import commanded_acceleration, rhs_accelerations
+from uavland.feasibility import closed_loop_xdot, commanded_acceleration, rhs_accelerations
 from uavland.integrate import integrate
 from uavland.metrics import LandingCriteria, evaluate_trajectory
 from uavland.model.control import ControlLaw, get_law
@@ -188,7 +188,9 @@ def simulate(
     # the compiled xdot at every sample, made once for the dense output and the accelerations
     hermite = dense is None and out.t.size >= 2
     xdot = None
-    if model is not None and (hermite or (diag.accel is None and sampled is None)):
+    if model is not None and diag.accel is not None and hermite and sampled is None:
+        xdot = closed_loop_xdot(out.y, diag.accel, model.planar)  # no RHS call per sample
+    elif model is not None and (hermite or (diag.accel is None and sampled is None)):
         xdot = np.stack([model.rhs(x) for x in out.y])
     if hermite and model is not None:
         # thinned samples: cubic Hermite through them with the compiled xdot (else Result's own)

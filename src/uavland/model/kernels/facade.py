@@ -518,9 +518,9 @@ class Kernels:
 
     def diagnostics(self, Y: np.ndarray):
         """(parts (T, 9), rate (T,), dissipation (T,), gaps (T, 8), commanded accelerations
-        (T, 2 n, 3) or None) for states Y (T, 12 n). The accelerations (all pairs only; None
-        with a cut) are those of :func:`uavland.feasibility.commanded_acceleration` to
-        rounding (another specialisation of the same force kernel)."""
+        (T, 2 n, 3)) for states Y (T, 12 n). The accelerations are those of
+        :func:`uavland.feasibility.commanded_acceleration` to rounding (another specialisation
+        of the same force kernel, with the same pairs)."""
         Y = np.ascontiguousarray(Y, dtype=float)
         if self._all is not None and self.n > 64:
             return self._diagnostics_listed(Y)
@@ -530,14 +530,17 @@ class Kernels:
             if self.planar:
                 accel[:, self.n :, 2] = 0.0  # the held z command (law_rows' held)
             return (*out, accel)
-        out = [[], [], [], []]
+        out = [[], [], [], [], []]
         for x in Y:
             pr = self.pairs(x)
             head = (x[None, :], self.n, self.code, self.delta, *self._args)
             r = _diagnostics(*head, pr, self.cut, self.cross(x))
-            for lst, v in zip(out, r[:4], strict=True):
+            for lst, v in zip(out, r, strict=True):
                 lst.append(v)
-        return (*(np.concatenate(v) for v in out), None)
+        *head, accel = (np.concatenate(v) for v in out)
+        if self.planar:
+            accel[:, self.n :, 2] = 0.0
+        return (*head, accel)
 
     def _diagnostics_listed(self, Y: np.ndarray):
         """:meth:`diagnostics` without a cut for n > 64: L, its rate and the force from every
