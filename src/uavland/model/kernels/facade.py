@@ -523,23 +523,20 @@ class Kernels:
         of the same force kernel, with the same pairs)."""
         Y = np.ascontiguousarray(Y, dtype=float)
         if self._all is not None and self.n > 64:
-            return self._diagnostics_listed(Y)
-        if self._all is not None:
+            *head, accel = self._diagnostics_listed(Y)
+        elif self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
-            *out, accel = _diagnostics(*head, self._all, self.cut, self._all_cross)
-            if self.planar:
-                accel[:, self.n :, 2] = 0.0  # the held z command (law_rows' held)
-            return (*out, accel)
-        out = [[], [], [], [], []]
-        for x in Y:
-            pr = self.pairs(x)
-            head = (x[None, :], self.n, self.code, self.delta, *self._args)
-            r = _diagnostics(*head, pr, self.cut, self.cross(x))
-            for lst, v in zip(out, r, strict=True):
-                lst.append(v)
-        *head, accel = (np.concatenate(v) for v in out)
+            *head, accel = _diagnostics(*head, self._all, self.cut, self._all_cross)
+        else:  # each sample on the cut's list there
+            out = [[], [], [], [], []]
+            for x in Y:
+                args = (x[None, :], self.n, self.code, self.delta, *self._args)
+                r = _diagnostics(*args, self.pairs(x), self.cut, self.cross(x))
+                for lst, v in zip(out, r, strict=True):
+                    lst.append(v)
+            *head, accel = (np.concatenate(v) for v in out)
         if self.planar:
-            accel[:, self.n :, 2] = 0.0
+            accel[:, self.n :, 2] = 0.0  # the held z command (law_rows' held)
         return (*head, accel)
 
     def _diagnostics_listed(self, Y: np.ndarray):
@@ -580,10 +577,7 @@ class Kernels:
                         open_kinds.remove(k)
             for lst, v in zip(out, r, strict=True):
                 lst.append(v)
-        *head, accel = (np.concatenate(v) for v in out)  # the force is every pair's: as law_rows
-        if self.planar:
-            accel[:, n:, 2] = 0.0
-        return (*head, accel)
+        return tuple(np.concatenate(v) for v in out)  # the force is every pair's: as law_rows
 
 
 def compiled_model(params: Params, law, interaction_radius: float | None = None) -> Kernels | None:
