@@ -302,6 +302,14 @@ def test_threaded_pairs_are_the_near_pairs_in_a_local_numbering(threaded_case):
     assert 0 < np.count_nonzero(mask == 3) < len(mask)  # both kinds and single kinds occur
     np.testing.assert_array_equal(lp.arrays[0], p.uav_radius[order])  # per-pair rows follow
     np.testing.assert_array_equal(lp.delta[n:], p.delta_platform[order])
+    # the threaded filter keeps the merged list's rows in its order (a numpy compaction)
+    all_idx, all_mask, all_gains = lp._merged
+    gi, gj = order[all_idx[:, 0]], order[all_idx[:, 1]]
+    bits = (all_mask & 1) * (np.linalg.norm(b[gi, 0] - b[gj, 0], axis=1) < reach)
+    bits = bits + (all_mask & 2) * (np.linalg.norm(b[gi, 2] - b[gj, 2], axis=1) < reach)
+    np.testing.assert_array_equal(idx, all_idx[bits > 0])
+    np.testing.assert_array_equal(mask, bits[bits > 0])
+    np.testing.assert_array_equal(gains, all_gains[bits > 0])
 
 
 @pytest.mark.parametrize("fraction", [0.9, 1.1])

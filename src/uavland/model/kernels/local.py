@@ -20,9 +20,10 @@ renumbered (docs/performance.md, issue 15's third session, has the other states)
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
-from uavland.model.kernels._jit import _jit
+from uavland.model.kernels._jit import _jit, _pjit
 from uavland.model.kernels.bundles import (
     CROSS,
     CROSS_GAIN,
@@ -90,49 +91,57 @@ def _dist2(x, order, i, off_i, j, off_j):
     return d2
 
 
-@_jit
+@_pjit
 def _near_merged(x, order, idx, mask, gain, r2):
     """The rows of a merged list in the local numbering of order (idx (K, 2), mask (K,),
     gains (K, 4); see ``threaded._merge_pairs``) with a kind closer than sqrt(r2) at state x,
-    in order, each mask keeping the bits of its kinds that are that close."""
+    in order, each mask keeping the bits of its kinds that are that close. On numba's threads
+    (the distances, then the kept rows' copies): the same rows as one thread would keep."""
     K = idx.shape[0]
-    out_idx = np.empty((K, 2), dtype=np.int64)
-    out_mask = np.empty(K, dtype=np.int64)
-    out_gain = np.empty((K, 4))
-    m = 0
-    for k in range(K):
+    bits = np.empty(K, dtype=np.int64)
+    for k in nb.prange(K):
         i = idx[k, 0]
         j = idx[k, 1]
-        bits = 0
+        b = 0
         if mask[k] & 1 and _dist2(x, order, i, 0, j, 0) < r2:
-            bits |= 1
+            b |= 1
         if mask[k] & 2 and _dist2(x, order, i, 6, j, 6) < r2:
-            bits |= 2
-        if bits:
-            out_idx[m, 0] = i
-            out_idx[m, 1] = j
-            out_mask[m] = bits
-            for c in range(4):
-                out_gain[m, c] = gain[k, c]
-            m += 1
-    return out_idx[:m].copy(), out_mask[:m].copy(), out_gain[:m].copy()
+            b |= 2
+        bits[k] = b
+    kept = np.nonzero(bits)[0]
+    m = kept.size
+    out_idx = np.empty((m, 2), dtype=np.int64)
+    out_mask = np.empty(m, dtype=np.int64)
+    out_gain = np.empty((m, 4))
+    for r in nb.prange(m):
+        k = kept[r]
+        out_idx[r, 0] = idx[k, 0]
+        out_idx[r, 1] = idx[k, 1]
+        out_mask[r] = bits[k]
+        for c in range(4):
+            out_gain[r, c] = gain[k, c]
+    return out_idx, out_mask, out_gain
 
 
-@_jit
+@_pjit
 def _near_cross(x, order, cross, kappa, r2):
     """The (UAV i, platform j) rows of cross (K, 2) (local numbering) with their kappa (K,)
-    whose centres are closer than sqrt(r2) at state x, in order."""
+    whose centres are closer than sqrt(r2) at state x, in order (threaded as
+    :func:`_near_merged`)."""
     K = cross.shape[0]
-    out = np.empty((K, 2), dtype=np.int64)
-    out_kappa = np.empty(K)
-    m = 0
-    for k in range(K):
-        if _dist2(x, order, cross[k, 0], 0, cross[k, 1], 6) < r2:
-            out[m, 0] = cross[k, 0]
-            out[m, 1] = cross[k, 1]
-            out_kappa[m] = kappa[k]
-            m += 1
-    return out[:m].copy(), out_kappa[:m].copy()
+    near = np.empty(K, dtype=np.bool_)
+    for k in nb.prange(K):
+        near[k] = _dist2(x, order, cross[k, 0], 0, cross[k, 1], 6) < r2
+    kept = np.nonzero(near)[0]
+    m = kept.size
+    out = np.empty((m, 2), dtype=np.int64)
+    out_kappa = np.empty(m)
+    for r in nb.prange(m):
+        k = kept[r]
+        out[r, 0] = cross[k, 0]
+        out[r, 1] = cross[k, 1]
+        out_kappa[r] = kappa[k]
+    return out, out_kappa
 
 
 class LocalPairs:
