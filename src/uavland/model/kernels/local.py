@@ -54,10 +54,10 @@ def local_order(x: np.ndarray, n: int, cell: float) -> np.ndarray:
 
 
 @_jit
-def _by_first(idx, rank):
-    """(the pairs idx (K, 2) renumbered, (rank[i], rank[j]); rows (K,)): row k of the result
-    is row rows[k] of idx, in the order of the renumbered first index (a stable counting
-    sort)."""
+def _by_first(idx, rank, gain):
+    """(the pairs idx (K, 2) renumbered, (rank[i], rank[j]); their gains (K, c) in the same
+    order): in the order of the renumbered first index (a stable counting sort). Moving the
+    gains here costs ~0.2 ms at 100,000 pairs, against ~1.4 ms for numpy's fancy indexing."""
     n = rank.shape[0]
     K = idx.shape[0]
     start = np.zeros(n + 1, dtype=np.int64)
@@ -65,16 +65,17 @@ def _by_first(idx, rank):
         start[rank[idx[k, 0]] + 1] += 1
     for r in range(n):
         start[r + 1] += start[r]
-    rows = np.empty(K, dtype=np.int64)
     out = np.empty((K, 2), dtype=np.int64)
+    out_gain = np.empty_like(gain)
     for k in range(K):
         a = rank[idx[k, 0]]
         at = start[a]
         start[a] += 1
-        rows[at] = k
         out[at, 0] = a
         out[at, 1] = rank[idx[k, 1]]
-    return out, rows
+        for c in range(gain.shape[1]):
+            out_gain[at, c] = gain[k, c]
+    return out, out_gain
 
 
 @_jit
@@ -163,13 +164,13 @@ class LocalPairs:
         self.arrays = tuple(
             np.ascontiguousarray(a[order]) if k in BODY_ARRAYS else a for k, a in enumerate(arrays)
         )
-        u, ru = _by_first(pl[UAV], rank)
-        v, rv = _by_first(pl[PLATFORM], rank)
-        self._merged = _merge_pairs(u, pl[UAV_GAIN][ru], v, pl[PLATFORM_GAIN][rv], n)
+        u, gu = _by_first(pl[UAV], rank, pl[UAV_GAIN])
+        v, gv = _by_first(pl[PLATFORM], rank, pl[PLATFORM_GAIN])
+        self._merged = _merge_pairs(u, gu, v, gv, n)
         self._cross = None
         if len(pl) > CROSS:  # avoid_other_platforms
-            c, rc = _by_first(pl[CROSS], rank)
-            self._cross = (c, pl[CROSS_GAIN][rc])
+            c, kappa = _by_first(pl[CROSS], rank, pl[CROSS_GAIN].reshape(-1, 1))
+            self._cross = (c, kappa.reshape(-1))
         self.xs, self.outs = np.empty(12 * n), np.empty(12 * n)
         self.near = self.near_at = None
 
