@@ -527,7 +527,7 @@ class Kernels:
         elif self._all is not None:
             head = (Y, self.n, self.code, self.delta, *self._args)
             *head, accel = _diagnostics(*head, self._all, self.cut, self._all_cross)
-        else:  # each sample on the cut's list there
+        else:  # with a cut: each sample on the cut's Verlet list
             out = [[], [], [], [], []]
             for x in Y:
                 args = (x[None, :], self.n, self.code, self.delta, *self._args)
