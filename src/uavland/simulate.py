@@ -8,7 +8,7 @@ import numpy as np
 
 from uavland.backends._record import HermiteDense
 from uavland.backends.base import RunOutput, SaveAt, get_backend
-from uavland.feasibility import closed_loop_xdot, commanded_acceleration, rhs_accelerations
+from uavland.feasibility import closed_loop_xdot, commanded_acceleration
 from uavland.integrate import integrate
 from uavland.metrics import LandingCriteria, evaluate_trajectory
 from uavland.model.control import ControlLaw, get_law
@@ -185,15 +185,14 @@ def simulate(
         )
     diag = evaluate_trajectory(out.y, params, control, model=model)
     dense = out.dense
-    # the compiled xdot at every sample, made once for the dense output and the accelerations
-    hermite = dense is None and out.t.size >= 2
-    xdot = None
-    if model is not None and diag.accel is not None and hermite and sampled is None:
-        xdot = closed_loop_xdot(out.y, diag.accel, model.planar)  # no RHS call per sample
-    elif model is not None and (hermite or (diag.accel is None and sampled is None)):
-        xdot = np.stack([model.rhs(x) for x in out.y])
-    if hermite and model is not None:
-        # thinned samples: cubic Hermite through them with the compiled xdot (else Result's own)
+    if dense is None and out.t.size >= 2 and model is not None:
+        # thinned samples: cubic Hermite through them with the compiled xdot as slopes (else
+        # Result's own): from the diagnostics' commanded accelerations (no RHS call per
+        # sample), or for a sampled run the RHS at each sample
+        if sampled is None:
+            xdot = closed_loop_xdot(out.y, diag.accel, model.planar)
+        else:
+            xdot = np.stack([model.rhs(x) for x in out.y])
         dense = HermiteDense(out.t, out.y, xdot, None)
     draft = Result(
         scenario=scenario,
@@ -221,7 +220,7 @@ def simulate(
         model=model,
         pairing=pairing,
         sample_summary=None if sampled is None else sampled.summary,
-        accel=_commanded(out.y, params, control, interaction_radius, model, diag, sampled, xdot),
+        accel=_commanded(out.y, params, control, interaction_radius, model, diag, sampled),
     )
     status, message = _outcome(out, draft)
     if sampled is not None:
@@ -235,17 +234,14 @@ def simulate(
     return result
 
 
-def _commanded(y, params, control, interaction_radius, model, diag, sampled, xdot) -> np.ndarray:
+def _commanded(y, params, control, interaction_radius, model, diag, sampled) -> np.ndarray:
     """The commanded accelerations (T, 2 n, 3) of the run: the sampled loop's, else those the
-    compiled diagnostics computed with L (the same values to rounding), else the velocity rows
-    of the compiled xdot at the samples (what ``commanded_acceleration`` computes from the
-    model), else computed here."""
+    compiled diagnostics computed with L (every compiled model gives them; the values of
+    ``commanded_acceleration`` to rounding), else computed here."""
     if sampled is not None:
         return sampled.accel
     if diag.accel is not None:
         return diag.accel
-    if xdot is not None:
-        return rhs_accelerations(xdot)
     return commanded_acceleration(y, params, control, interaction_radius, model=model)
 
 
