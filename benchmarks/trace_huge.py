@@ -15,13 +15,16 @@ cost a few microseconds a call. Compare two codes only side by side (docs/perfor
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import time
 from pathlib import Path
 
 import uavland
 from uavland.model.kernels import local
 from uavland.model.kernels.facade import Kernels
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import save_json  # noqa: E402
 
 TIMED = ("rhs", "local_pairs", "_verlet", "event_gap", "block_jacobian", "diagnostics", "pairs")
 
@@ -91,9 +94,7 @@ def main() -> None:
     if args.output is not None:
         record = {"wall_s": wall, "steps": s.steps, "nfev": s.nfev, "status": res.status.value}
         record["parts"] = {k: {"s": acc[k], "calls": calls[k]} for k in acc}
-        tmp = args.output.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(record, indent=1))
-        tmp.replace(args.output)
+        save_json(args.output, record)
 
 
 if __name__ == "__main__":
