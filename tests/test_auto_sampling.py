@@ -89,3 +89,21 @@ def test_hermite_slopes_are_the_rhs(radius, motion, law):
     assert np.max(np.abs(res.dense.yp - want) / scale) < 1e-12
     if motion == "planar":
         assert np.all(res.dense.yp[:, 8::12] == 0.0) and np.all(res.dense.yp[:, 11::12] == 0.0)
+
+
+def test_a_loaded_thinned_run_takes_its_slopes_from_its_accelerations(tmp_path):
+    """A thinned cut run saved and loaded: its rebuilt Hermite spline has the fresh run's
+    slopes at the samples (made from the saved commanded accelerations, no RHS call), and
+    between samples the fresh run's states to rounding."""
+    sc = uavland.scenarios.random(6, 3, seed=4)
+    res = uavland.simulate(
+        sc, t_end=20.0, rtol=1e-6, atol=1e-8, max_points=12, interaction_radius=60.0
+    )
+    back = uavland.Result.load(res.save(tmp_path / "thinned.npz"))
+    assert back.dense is None
+    spline = back._interpolant
+    scale = np.abs(res.dense.yp).max(axis=0) + 1.0
+    assert np.max(np.abs(spline.derivative()(res.t) - res.dense.yp) / scale) < 1e-12
+    mid = 0.5 * (res.t[1:] + res.t[:-1])
+    want = np.stack([res.state_at(t) for t in mid])
+    assert np.max(np.abs(spline(mid) - want) / (np.abs(want).max(axis=0) + 1.0)) < 1e-12

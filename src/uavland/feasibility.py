@@ -25,7 +25,6 @@ from uavland.model.state import norms, unpack
 __all__ = [
     "Envelope",
     "commanded_acceleration",
-    "closed_loop_xdot",
     "time_over",
     "envelope",
     "CheckItem",
@@ -81,23 +80,6 @@ def rhs_accelerations(xdot: np.ndarray) -> np.ndarray:
     orders them."""
     s = unpack(xdot)
     return np.concatenate([s.uav_vel, s.platform_vel], axis=-2)
-
-
-def closed_loop_xdot(y: np.ndarray, accel: np.ndarray, planar: bool = False) -> np.ndarray:
-    """The closed-loop xdot rows (T, 12 n) at states y (T, 12 n) from their commanded
-    accelerations accel (T, 2 n, 3) (UAVs, then platforms): the inverse of
-    :func:`rhs_accelerations`. planar: the platforms' z rate held at zero, as the RHS holds it."""
-    xdot = np.empty_like(y)
-    s, d = unpack(y), unpack(xdot)
-    n = s.uav_pos.shape[-2]
-    d.uav_pos[...] = s.uav_vel
-    d.uav_vel[...] = accel[..., :n, :]
-    d.platform_pos[...] = s.platform_vel
-    d.platform_vel[...] = accel[..., n:, :]
-    if planar:
-        d.platform_pos[..., 2] = 0.0
-        d.platform_vel[..., 2] = 0.0
-    return xdot
 
 
 def time_over(t: np.ndarray, values: np.ndarray, limit: float, *, hold: bool = False) -> np.ndarray:

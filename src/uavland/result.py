@@ -30,7 +30,8 @@ from uavland.metrics import (
     landing_error,
 )
 from uavland.model.contact import Contact
-from uavland.model.control import LAWS, ControlLaw, closed_loop_rhs, get_law
+from uavland.model.control import LAWS, ControlLaw, get_law, rhs_from_accelerations
+from uavland.model.planar import constrain_rhs
 from uavland.model.potentials import lyapunov as lyapunov_of
 from uavland.model.state import unpack
 from uavland.scenario import Scenario
@@ -253,12 +254,9 @@ class Result:
 
             return StepLagrange(self.t, self.y)
         # Otherwise a cubic Hermite spline through the samples with the closed-loop xdot as
-        # derivative (third-order accurate).
-        if self._kernels is not None:  # the cut model the run was integrated on
-            xdot = np.array([self._kernels.rhs(x) for x in self.y])
-        else:
-            params, law = self.scenario.params, get_law(self.law)
-            xdot = np.array([closed_loop_rhs(x, params, law) for x in self.y])
+        # derivative (third-order accurate): from the run's commanded accelerations, as
+        # simulate() makes the slopes of a thinned run (no RHS call per sample)
+        xdot = constrain_rhs(rhs_from_accelerations(self.y, self.accel), self.scenario.params)
         return CubicHermiteSpline(self.t, self.y, xdot, axis=0)
 
     def state_at(self, t: float) -> np.ndarray:

@@ -8,10 +8,11 @@ import numpy as np
 
 from uavland.backends._record import HermiteDense
 from uavland.backends.base import RunOutput, SaveAt, get_backend
-from uavland.feasibility import closed_loop_xdot, commanded_acceleration
+from uavland.feasibility import commanded_acceleration
 from uavland.integrate import integrate
 from uavland.metrics import LandingCriteria, evaluate_trajectory
-from uavland.model.control import ControlLaw, get_law
+from uavland.model.control import ControlLaw, get_law, rhs_from_accelerations
+from uavland.model.planar import constrain_rhs
 from uavland.result import Result, SimulationFailed, SolverStats, Status
 from uavland.scenario import Scenario
 
@@ -190,7 +191,7 @@ def simulate(
         # Result's own): from the diagnostics' commanded accelerations (no RHS call per
         # sample), or for a sampled run the RHS at each sample
         if sampled is None:
-            xdot = closed_loop_xdot(out.y, diag.accel, model.planar)
+            xdot = constrain_rhs(rhs_from_accelerations(out.y, diag.accel), params)
         else:
             xdot = np.stack([model.rhs(x) for x in out.y])
         dense = HermiteDense(out.t, out.y, xdot, None)

@@ -44,6 +44,7 @@ __all__ = [
     "register_law",
     "get_law",
     "closed_loop_rhs",
+    "rhs_from_accelerations",
     "accelerations",
     "check_planar",
 ]
@@ -332,13 +333,20 @@ def accelerations(x: np.ndarray, params: Params, law: ControlLaw) -> np.ndarray:
 
 def closed_loop_rhs(x: np.ndarray, params: Params, law: ControlLaw) -> np.ndarray:
     """dx/dt of system (3) under the law, shape (12 n,)."""
+    xdot = rhs_from_accelerations(x, accelerations(x, params, law))
+    return constrain_rhs(xdot, params)
+
+
+def rhs_from_accelerations(x: np.ndarray, acc: np.ndarray) -> np.ndarray:
+    """The closed-loop xdot (..., 12 n) at states x (..., 12 n) with commanded accelerations
+    acc (..., 2 n, 3) (UAVs, then platforms): the velocities in the position rows, acc in the
+    velocity rows; no planar hold (``planar.constrain_rhs``)."""
     s = unpack(x)
-    n = params.n
-    acc = accelerations(x, params, law)
+    n = s.uav_pos.shape[-2]
     xdot = np.empty_like(np.asarray(x, dtype=float))
     d = unpack(xdot)
     d.uav_pos[...] = s.uav_vel
     d.platform_pos[...] = s.platform_vel
-    d.uav_vel[...] = acc[:n]
-    d.platform_vel[...] = acc[n:]
-    return constrain_rhs(xdot, params)
+    d.uav_vel[...] = acc[..., :n, :]
+    d.platform_vel[...] = acc[..., n:, :]
+    return xdot
