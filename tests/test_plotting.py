@@ -64,8 +64,9 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr(simulate_module, "simulate", refuse)
     monkeypatch.setattr(simulate_module, "integrate", refuse)
     monkeypatch.setattr(integrate_module, "integrate", refuse)
+    # a loaded Result's dense output takes its slopes from its saved accelerations
+    # (control.rhs_from_accelerations), so no module but control holds closed_loop_rhs
     monkeypatch.setattr(importlib.import_module("uavland.model.control"), "closed_loop_rhs", refuse)
-    monkeypatch.setattr(importlib.import_module("uavland.result"), "closed_loop_rhs", refuse)
     return refuse
 
 
@@ -78,7 +79,7 @@ def test_the_no_simulation_guard_catches_every_route(no_simulation, loaded):
         lambda: uavland.simulate(sc, t_end=1.0),
         lambda: simulate_function(sc, t_end=1.0),
         lambda: importlib.import_module("uavland.simulate").integrate(None, None, None, 1.0),
-        lambda: importlib.import_module("uavland.result").closed_loop_rhs(None, None, None),
+        lambda: importlib.import_module("uavland.model.control").closed_loop_rhs(None, None, None),
     ):
         with pytest.raises(AssertionError, match="re-simulated"):
             call()
