@@ -45,7 +45,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uavland.backends import cvode_jit
-from uavland.backends._record import Recorder
 from uavland.backends._steppoly import StepLagrange
 from uavland.backends.base import (
     Backend,
@@ -55,6 +54,7 @@ from uavland.backends.base import (
     just_before_contact,
     register_backend,
 )
+from uavland.backends.cvode_krylov import KrylovCalls, run_krylov, step_loop
 from uavland.model.contact import contact_from_kernels
 
 if TYPE_CHECKING:
@@ -163,6 +163,7 @@ def integrate_cvode(
     krylov_dim: int = 12,
     compiled: bool | None = None,
     jv: str | None = None,
+    vector_threads: bool | None = None,
 ):
     """Integrate with CVODE BDF (``linear``: "dense" or "krylov") on the compiled model.
 
@@ -174,6 +175,12 @@ def integrate_cvode(
     Jacobian the preconditioner is made of (no RHS call; run at :data:`JV_BLOCKS_TOL` times
     the tolerances), or "dq", difference quotients of the RHS (one RHS call each); None:
     :func:`default_jv` of the model.
+    vector_threads: a Krylov run stepped from Python (not the one-call path) drives CVODE
+    through ctypes (:mod:`uavland.backends.cvode_krylov`) with its vector operations on
+    numba's threads (:mod:`uavland.model.kernels.nvector_ops`; the same solver, its sums
+    formed in another order) where the SUNDIALS libraries are found. None (default): for a
+    threaded model (``model.threaded``: n >= PARALLEL_MIN_N with a cut); False: scikit-sundae
+    (one thread), as every other run.
     Returns a :class:`~uavland.backends.base.RunOutput` (``solver`` "cvode-<linear>").
     """
     from sksundae.cvode import CVODE, CVODEJacTimes, CVODEPrecond
@@ -193,20 +200,29 @@ def integrate_cvode(
         failure = "" if cr.flag >= 0 else cvode_jit.flag_message(cr.flag)
         run = _one_call_run(cr.t, cr.y, failure, cr.flag == cvode_jit.CV_ROOT_RETURN)
         return _output(run, model, cr.nfev, cr.njev, "cvode-dense")
-    calls = [0]  # every RHS evaluation, the Krylov difference quotients included
-    model_rhs, model_jac, model_gap = model.bound()
+    jv = (default_jv(model) if jv is None else jv) if linear == "krylov" else None
+    if linear == "krylov" and jv not in ("blocks", "dq"):
+        raise ValueError(f"jv: 'blocks' or 'dq', got {jv!r}")
+    if linear not in ("dense", "krylov"):
+        raise ValueError(f"linear: 'dense' or 'krylov', got {linear!r}")
+    scale = TOL_SCALE * (JV_BLOCKS_TOL if jv == "blocks" else 1.0)
+    calls = KrylovCalls(model, jv)  # the RHS and root function, and GMRES's calls
+    save = SaveAt(t_eval=t_eval, max_points=max_points)
+    if vector_threads is None:
+        vector_threads = bool(model.threaded)
+    if linear == "krylov" and not one_call and vector_threads and cvode_jit.available():
+        tolerances = (rtol * scale, atol * scale)
+        run = run_krylov(calls, x0, t_end, *tolerances, save, progress, krylov_dim, True)
+        return _output(run, model, calls.nfev, calls.njev, "cvode-krylov")
 
     def rhs(_t, y, yp):
-        calls[0] += 1
-        model_rhs(y, yp)
+        calls.rhs(y, yp)
 
     def events(_t, y, g):
-        g[0] = model_gap(y)
+        g[0] = calls.gap(y)
 
     events.terminal = [True]
     events.direction = [-1]
-    jv = (default_jv(model) if jv is None else jv) if linear == "krylov" else None
-    scale = TOL_SCALE * (JV_BLOCKS_TOL if jv == "blocks" else 1.0)
     options = dict(
         rtol=rtol * scale,
         atol=atol * scale,
@@ -215,52 +231,36 @@ def integrate_cvode(
         num_events=1,
         max_num_steps=cvode_jit.MAX_NUM_STEPS,
     )
-    store: dict = {"nje": 0}
     if linear == "dense":
 
         def jac(_t, y, _yp, JJ):
-            store["nje"] += 1
-            model_jac(y, JJ)
+            calls.jacobian(y, JJ)
 
         options.update(linsolver="dense", jacfn=jac)
-    elif linear == "krylov":
+    else:
 
         def psetup(_t, y, _yp, jok, jnew, gamma):
-            if jok and "blocks" in store:
-                jnew[0] = 0
-            else:
-                store["blocks"] = model.block_jacobian(y)
-                store["product"] = model.block_product(store["blocks"])
-                store["nje"] += 1
-                jnew[0] = 1
-            # (I - gamma J_ii)^-1 through the 6 x 6 Schur complement (exact; see kernels)
-            store["apply"] = model.block_preconditioner(store["blocks"], gamma)
+            jnew[0] = 1 if calls.psetup(y, jok, gamma) else 0
 
         def psolve(_t, _y, _yp, rvec, zvec, _gamma, _delta, _lr):
-            store["apply"](rvec, zvec)
+            calls.psolve(rvec, zvec)
 
         options.update(
             linsolver="gmres", krylov_dim=krylov_dim, precond=CVODEPrecond(psetup, psolve)
         )
         if jv == "blocks":
-            # J v ~ blockdiag(J_ii) v with the blocks of the last psetup (CVODE calls it before
-            # the first solve, and again with jok False when a Newton iteration fails)
+
             def jtimes(_t, _y, _yp, v, Jv):
-                store["product"](v, Jv)
+                calls.jtimes(v, Jv)
 
             options.update(jactimes=CVODEJacTimes(None, jtimes))
-        elif jv != "dq":
-            raise ValueError(f"jv: 'blocks' or 'dq', got {jv!r}")
-    else:
-        raise ValueError(f"linear: 'dense' or 'krylov', got {linear!r}")
 
     solver = CVODE(rhs, **options)
     if one_call:
         run = _solve_in_one_call(solver, model, x0, t_end)
     else:
-        save = SaveAt(t_eval=t_eval, max_points=max_points)
         run = _solve_step_by_step(solver, model, x0, t_end, save, progress)
-    return _output(run, model, calls[0], store["nje"], f"cvode-{linear}")
+    return _output(run, model, calls.nfev, calls.njev, f"cvode-{linear}")
 
 
 def default_jv(model: Kernels) -> str:
@@ -299,48 +299,22 @@ def _one_call_run(t: np.ndarray, y: np.ndarray, failure: str, hit: bool) -> dict
 
 def _solve_step_by_step(solver, model, x0, t_end, save: SaveAt, progress) -> dict:
     solver.init_step(0.0, x0)
-    rec = Recorder(x0, save)
-    keep_steps = save.max_points is None  # the dense output needs every step
-    steps_t, steps_y = [0.0], [x0.copy()]
-    t_prev, steps, success, message, hit = 0.0, 0, True, "", False
+    last = [0.0]
+
+    def advance():
+        while True:
+            out = solver.step(t_end, method="onestep", tstop=t_end)
+            if not out.success:
+                return out.message
+            if float(out.t) > last[0]:  # CVODE re-reports its last step after interpolating
+                last[0] = float(out.t)
+                y = np.asarray(out.y, dtype=float)  # already a fresh copy (scikit-sundae's)
+                return last[0], y, out.status == cvode_jit.CV_ROOT_RETURN
 
     def interpolate(ts):
         return np.stack([np.array(solver.step(float(tq)).y, dtype=float) for tq in ts])
 
-    while True:
-        out = solver.step(t_end, method="onestep", tstop=t_end)
-        if not out.success:
-            success, message = False, f"solver failed at t = {t_prev:.6g}: {out.message}"
-            break
-        t_now = float(out.t)
-        if t_now <= t_prev:  # CVODE re-reports its last step after an interpolation call
-            continue
-        y = np.asarray(out.y, dtype=float)  # already a fresh copy (scikit-sundae's)
-        if not np.all(np.isfinite(y)):
-            success, message = False, f"non-finite state at t = {t_now:.6g}"
-            break
-        steps += 1
-        hit = out.status == cvode_jit.CV_ROOT_RETURN
-        rec.step(t_prev, t_now, y, interpolate, stopped=hit)
-        if keep_steps:
-            steps_t.append(t_now)
-            steps_y.append(y)
-        if progress is not None:
-            progress(t_now)
-        t_prev = t_now
-        if hit or t_now >= t_end:
-            break
-    t, ys = rec.arrays()
-    return {
-        "t": t,
-        "y": ys,
-        "steps_t": np.asarray(steps_t) if keep_steps else None,
-        "steps_y": np.asarray(steps_y) if keep_steps else None,
-        "success": success,
-        "message": message,
-        "hit": hit,
-        "steps": steps,
-    }
+    return step_loop(x0, t_end, save, progress, advance, interpolate)
 
 
 def _output(run: dict, model: Kernels, nfev: int, njev: int, solver: str) -> RunOutput:

@@ -43,7 +43,7 @@ PROGRESS_CHUNK = 64  # steps per compiled call when progress is reported (as rad
 _ALL_STEPS = 2**62
 MAX_NUM_STEPS = 1_000_000  # CVodeSetMaxNumSteps, on both paths (backends/cvode.py)
 CV_ROOT_RETURN = 2  # CVode's return flag at a root (1: the stop time; < 0: a failure)
-_LIBS = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "cvode")
+_LIBS = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "sunlinsolspgmr", "cvode")
 _c_int, _c_long, _c_double = ctypes.c_int, ctypes.c_long, ctypes.c_double
 _c_void_p = ctypes.c_void_p
 
@@ -74,6 +74,7 @@ class _Sundials:
                 raise OSError(f"libsundials_{name} not found in {folder}")
             libs[name] = ctypes.CDLL(str(path[0]))
         self.cvode_address = ctypes.cast(libs["cvode"].CVode, _c_void_p).value
+        self.nvecserial = libs["nvecserial"]  # its operations' symbols (cvode_krylov)
         p, i, d = _c_void_p, _c_int, _c_double
         signatures = {
             "core": {
@@ -81,6 +82,7 @@ class _Sundials:
                 "SUNContext_Free": (i, [p]),
                 "SUNContext_ClearErrHandlers": (i, [p]),
                 "N_VGetArrayPointer": (p, [p]),
+                "N_VGetLength": (i, [p]),
                 "N_VDestroy": (None, [p]),
                 "SUNMatDestroy": (None, [p]),
                 "SUNLinSolFree": (i, [p]),
@@ -88,6 +90,9 @@ class _Sundials:
             "nvecserial": {"N_VNew_Serial": (p, [i, p])},
             "sunmatrixdense": {"SUNDenseMatrix": (p, [i, i, p]), "SUNDenseMatrix_Data": (p, [p])},
             "sunlinsoldense": {"SUNLinSol_Dense": (p, [p, p, p])},
+            "sunlinsolspgmr": {
+                "SUNLinSol_SPGMR": (p, [p, i, i, p]),
+            },
             "cvode": {
                 "CVodeCreate": (p, [i, p]),
                 "CVodeInit": (i, [p, p, d, p]),
@@ -95,6 +100,10 @@ class _Sundials:
                 "CVodeSStolerances": (i, [p, d, d]),
                 "CVodeSetLinearSolver": (i, [p, p, p]),
                 "CVodeSetJacFn": (i, [p, p]),
+                "CVodeSetPreconditioner": (i, [p, p, p]),
+                "CVodeSetJacTimes": (i, [p, p, p]),
+                "CVode": (i, [p, d, p, p, i]),
+                "CVodeGetDky": (i, [p, d, i, p]),
                 "CVodeSetMaxNonlinIters": (i, [p, i]),
                 "CVodeSetMaxConvFails": (i, [p, i]),
                 "CVodeRootInit": (i, [p, i, p]),

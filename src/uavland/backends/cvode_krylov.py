@@ -1,0 +1,313 @@
+"""CVODE with GMRES driven through ctypes, with its vector operations on numba's threads.
+
+The ``cvode-krylov`` run of a large model spends a third of its time inside CVODE itself:
+the Nordsieck history, the error test and GMRES are operations on vectors of 12 n entries
+(~4 ms a step at n = 10,000, perf), on one thread in SUNDIALS' serial N_Vector, and its norms
+are one chain of dependent additions. scikit-sundae makes CVODE's vectors inside its Cython
+object, where Python cannot reach them. This module makes the vectors, the GMRES solver
+(SPGMR, left preconditioning, the same Krylov dimension) and the CVODE object itself through
+ctypes, from the SUNDIALS libraries scikit-sundae ships
+(:func:`uavland.backends.cvode_jit.library_folder`), with scikit-sundae's solver settings, and
+hands CVODE Python callbacks (ctypes ``CFUNCTYPE``) for the RHS, the root function, the
+preconditioner and J v: the same :class:`KrylovCalls` that the scikit-sundae path calls.
+
+With ``threaded_ops`` the state vector's ops table gets the C functions of
+:mod:`uavland.model.kernels.nvector_ops` in place of the serial ones before anything clones
+it, so every vector of CVODE and GMRES runs them: the element-wise operations give the same
+bits, the norms and dot products differ at rounding level (another order of the sums), so the
+steps differ from scikit-sundae's there. Without it the run is scikit-sundae's step by step
+(the same steps and bits; tested).
+
+Used by ``integrate_cvode`` for a threaded model's Krylov run stepped from Python
+(``vector_threads``) when :func:`uavland.backends.cvode_jit.available`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable
+
+import numpy as np
+
+from uavland.backends import cvode_jit
+from uavland.backends._record import Recorder
+
+__all__ = ["KrylovCalls", "run_krylov", "step_loop", "install_threaded_ops", "SUN_PREC_LEFT"]
+
+SUN_PREC_LEFT = 1  # SUNDIALS' preconditioning side (scikit-sundae's CVODEPrecond default)
+CV_NORMAL, CV_ONE_STEP = 1, 2
+_OPS_SLOTS = 64  # function pointers of N_Vector_Ops searched (SUNDIALS 7.x has 57)
+
+_d, _i, _p = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
+_RHS = ctypes.CFUNCTYPE(_i, _d, _p, _p, _p)
+_ROOT = ctypes.CFUNCTYPE(_i, _d, _p, ctypes.POINTER(_d), _p)
+_PSETUP = ctypes.CFUNCTYPE(_i, _d, _p, _p, _i, ctypes.POINTER(_i), _d, _p)
+_PSOLVE = ctypes.CFUNCTYPE(_i, _d, _p, _p, _p, _p, _d, _d, _i, _p)
+_JTIMES = ctypes.CFUNCTYPE(_i, _p, _p, _d, _p, _p, _p, _p)
+
+
+class KrylovCalls:
+    """What CVODE calls on the model: the RHS (counted), the collision root function, the
+    dense Jacobian (counted; the dense solver), and for GMRES the block preconditioner's
+    set-up and solve and J v from the block Jacobian (``jv`` "blocks"; with "dq" CVODE forms
+    difference quotients of the RHS itself).
+
+    ``psetup`` keeps the blocks while CVODE says they are still good (``jok``), and returns
+    whether it made new ones; ``nfev`` and ``njev`` count the RHS calls and the block
+    Jacobians."""
+
+    def __init__(self, model, jv: str):
+        self.model, self.jv = model, jv
+        self._rhs, self._jac, self._gap = model.bound()
+        self.nfev = self.njev = 0
+        self.blocks = self.product = self.apply = None
+
+    def rhs(self, y: np.ndarray, yp: np.ndarray) -> None:
+        self.nfev += 1
+        self._rhs(y, yp)
+
+    def gap(self, y: np.ndarray) -> float:
+        return self._gap(y)
+
+    def jacobian(self, y: np.ndarray, J: np.ndarray) -> None:
+        self.njev += 1
+        self._jac(y, J)
+
+    def psetup(self, y: np.ndarray, jok: bool, gamma: float) -> bool:
+        new = not (jok and self.blocks is not None)
+        if new:
+            self.blocks = self.model.block_jacobian(y)
+            self.product = self.model.block_product(self.blocks)
+            self.njev += 1
+        # (I - gamma J_ii)^-1 through the 6 x 6 Schur complement (exact; see kernels)
+        self.apply = self.model.block_preconditioner(self.blocks, gamma)
+        return new
+
+    def psolve(self, r: np.ndarray, z: np.ndarray) -> None:
+        self.apply(r, z)
+
+    def jtimes(self, v: np.ndarray, jv: np.ndarray) -> None:
+        # J v ~ blockdiag(J_ii) v with the blocks of the last psetup (CVODE calls it before
+        # the first solve, and again with jok False when a Newton iteration fails)
+        self.product(v, jv)
+
+
+class _Views:
+    """numpy views (m,) of N_Vectors' data, made once per vector (CVODE keeps its vectors for
+    the whole run)."""
+
+    def __init__(self, lib, m: int):
+        self._data, self._m, self._made = lib.N_VGetArrayPointer, m, {}
+
+    def __call__(self, nv) -> np.ndarray:
+        address = self._data(nv)
+        view = self._made.get(address)
+        if view is None:
+            view = np.ctypeslib.as_array((ctypes.c_double * self._m).from_address(address))
+            self._made[address] = view
+        return view
+
+
+def _guarded(fn, raised: list):
+    """fn as a C callback body: an exception is kept in raised and CVODE told -1 (an
+    unrecoverable failure, so it returns at once); run_krylov raises it again."""
+
+    def call(*args):
+        try:
+            fn(*args)
+            return 0
+        except BaseException as exc:  # noqa: BLE001 (KeyboardInterrupt too: raised again)
+            raised.append(exc)
+            return -1
+
+    return call
+
+
+def run_krylov(
+    calls: KrylovCalls,
+    x0: np.ndarray,
+    t_end: float,
+    rtol: float,
+    atol: float,
+    save,
+    progress: Callable[[float], None] | None = None,
+    krylov_dim: int = 12,
+    threaded_ops: bool = True,
+) -> dict:
+    """CVODE BDF with SPGMR from x0 (m,) to t_end, stepped from Python: the run dict of
+    ``cvode._solve_step_by_step`` (samples as ``save``, a
+    :class:`~uavland.backends.base.SaveAt`, asks). rtol, atol: as CVODE takes them (already
+    scaled). threaded_ops: the vector operations on numba's threads (see the module docstring)."""
+    lib = cvode_jit._sundials()
+    check = lib.check
+    m = x0.size
+    view = _Views(lib, m)
+    raised: list = []
+
+    def rhs(_t, y, yp, _data):
+        calls.rhs(view(y), view(yp))
+
+    def root(_t, y, g, _data):
+        g[0] = calls.gap(view(y))
+
+    def psetup(_t, y, _fy, jok, jcur, gamma, _data):
+        jcur[0] = 1 if calls.psetup(view(y), bool(jok), gamma) else 0
+
+    def psolve(_t, _y, _fy, r, z, _gamma, _delta, _lr, _data):
+        calls.psolve(view(r), view(z))
+
+    def jtimes(v, jv, _t, _y, _fy, _data, _tmp):
+        calls.jtimes(view(v), view(jv))
+
+    # the C callbacks: locals, alive until CVODE is freed below
+    c_rhs = _RHS(_guarded(rhs, raised))
+    c_root = _ROOT(_guarded(root, raised))
+    c_psetup = _PSETUP(_guarded(psetup, raised))
+    c_psolve = _PSOLVE(_guarded(psolve, raised))
+    c_jtimes = _JTIMES(_guarded(jtimes, raised)) if calls.jv == "blocks" else None
+    ctx, mem = _p(), _p()
+    yy = dky = LS = None
+    try:
+        check(lib.SUNContext_Create(0, ctypes.byref(ctx)), "SUNContext_Create")
+        lib.SUNContext_ClearErrHandlers(ctx)  # flags are returned; nothing printed
+        yy = lib.N_VNew_Serial(m, ctx)
+        if threaded_ops:  # before anything clones yy: CVODE's and SPGMR's vectors inherit it
+            install_threaded_ops(lib, yy, m)
+        dky = lib.N_VNew_Serial(m, ctx)
+        y_view, dky_view = view(yy), view(dky)
+        y_view[:] = x0
+        mem.value = lib.CVodeCreate(cvode_jit.CV_BDF, ctx)
+        check(lib.CVodeInit(mem, c_rhs, 0.0, yy), "CVodeInit")
+        check(lib.CVodeSStolerances(mem, rtol, atol), "CVodeSStolerances")
+        LS = lib.SUNLinSol_SPGMR(yy, SUN_PREC_LEFT, krylov_dim, ctx)
+        if not LS:
+            raise MemoryError("SUNLinSol_SPGMR returned NULL")
+        check(lib.CVodeSetLinearSolver(mem, LS, None), "CVodeSetLinearSolver")
+        check(lib.CVodeSetPreconditioner(mem, c_psetup, c_psolve), "CVodeSetPreconditioner")
+        if c_jtimes is not None:
+            check(lib.CVodeSetJacTimes(mem, None, c_jtimes), "CVodeSetJacTimes")
+        # scikit-sundae's defaults, as the scikit-sundae path runs (backends/cvode.py)
+        check(lib.CVodeSetMaxNonlinIters(mem, 3), "CVodeSetMaxNonlinIters")
+        check(lib.CVodeSetMaxConvFails(mem, 10), "CVodeSetMaxConvFails")
+        check(lib.CVodeRootInit(mem, 1, c_root), "CVodeRootInit")
+        direction = (ctypes.c_int * 1)(-1)
+        check(lib.CVodeSetRootDirection(mem, direction), "CVodeSetRootDirection")
+        check(lib.CVodeSetInitStep(mem, 0.0), "CVodeSetInitStep")
+        check(lib.CVodeSetMinStep(mem, 0.0), "CVodeSetMinStep")
+        check(lib.CVodeSetMaxStep(mem, 0.0), "CVodeSetMaxStep")
+        check(lib.CVodeSetMaxOrd(mem, 5), "CVodeSetMaxOrd")
+        check(lib.CVodeSetMaxNumSteps(mem, cvode_jit.MAX_NUM_STEPS), "CVodeSetMaxNumSteps")
+        check(lib.CVodeSetStopTime(mem, float(t_end)), "CVodeSetStopTime")
+        views = (y_view, dky, dky_view)
+        return _steps(lib, mem, yy, x0, t_end, save, progress, views, raised)
+    finally:
+        if mem.value:
+            lib.CVodeFree(ctypes.byref(mem))
+        if LS:
+            lib.SUNLinSolFree(LS)
+        for v in (yy, dky):
+            if v:
+                lib.N_VDestroy(v)
+        if ctx.value:
+            lib.SUNContext_Free(ctypes.byref(ctx))
+
+
+def install_threaded_ops(lib, nv, m: int) -> int:
+    """Put the C functions of :mod:`uavland.model.kernels.nvector_ops` into the ops table of
+    the serial N_Vector nv (m entries) in place of the serial operations they replace; returns
+    how many. The table's slots are found by the serial functions' addresses (not by a struct
+    layout), and the length and data pointer that the C functions read are checked first."""
+    from uavland.model.kernels import nvector_ops
+    from uavland.model.kernels.cvode_calls import read_pointer
+
+    content = read_pointer(nv, 0)
+    length = ctypes.c_int32.from_address(content).value
+    if length != m or lib.N_VGetLength(nv) != m:
+        raise OSError("N_Vector layout not recognised: its length")
+    if read_pointer(content, nvector_ops.DATA_OFFSET) != lib.N_VGetArrayPointer(nv):
+        raise OSError("N_Vector layout not recognised: its data pointer")
+    table_address = read_pointer(nv, 8)  # N_Vector: content, ops, sunctx
+    serial = {
+        ctypes.cast(getattr(lib.nvecserial, name), _p).value: fn.address
+        for name, fn in nvector_ops.OPS.items()
+    }
+    last = ctypes.cast(lib.nvecserial.N_VPrintFile_Serial, _p).value  # the table's last slot
+    slots = (_p * _OPS_SLOTS).from_address(table_address)
+    found = [k for k in range(_OPS_SLOTS) if slots[k] == last]
+    if not found:
+        raise OSError("N_Vector ops table: its last operation not found")
+    replaced = set()
+    for k in range(found[0]):  # the local reductions hold some serial functions a second time
+        address = serial.get(slots[k])
+        if address is not None:
+            replaced.add(slots[k])
+            slots[k] = address
+    if len(replaced) != len(serial):
+        raise OSError(f"N_Vector ops table: found {len(replaced)} of {len(serial)} operations")
+    return len(replaced)
+
+
+def step_loop(x0, t_end: float, save, progress, advance, interpolate) -> dict:
+    """CVODE stepped from Python to t_end, samples kept as ``save`` (a
+    :class:`~uavland.backends.base.SaveAt`) asks, ``progress`` called after every step: the run
+    dict of ``cvode.integrate_cvode``. advance(): one step, (t, y (a fresh array), stopped at
+    the root?), or CVODE's failure text (str); interpolate(ts): the states (k, m) at times ts
+    within the last step."""
+    rec = Recorder(x0, save)
+    keep_steps = save.max_points is None  # the dense output needs every step
+    steps_t, steps_y = [0.0], [x0.copy()]
+    t_prev, steps, success, message, hit = 0.0, 0, True, "", False
+    while True:
+        out = advance()
+        if isinstance(out, str):
+            success, message = False, f"solver failed at t = {t_prev:.6g}: {out}"
+            break
+        t_now, y, hit = out
+        if not np.all(np.isfinite(y)):
+            success, message, hit = False, f"non-finite state at t = {t_now:.6g}", False
+            break
+        steps += 1
+        rec.step(t_prev, t_now, y, interpolate, stopped=hit)
+        if keep_steps:
+            steps_t.append(t_now)
+            steps_y.append(y)
+        if progress is not None:
+            progress(t_now)
+        t_prev = t_now
+        if hit or t_now >= t_end:
+            break
+    t, ys = rec.arrays()
+    return {
+        "t": t,
+        "y": ys,
+        "steps_t": np.asarray(steps_t) if keep_steps else None,
+        "steps_y": np.asarray(steps_y) if keep_steps else None,
+        "success": success,
+        "message": message,
+        "hit": hit,
+        "steps": steps,
+    }
+
+
+def _steps(lib, mem, yy, x0, t_end, save, progress, views, raised) -> dict:
+    """The step loop of :func:`run_krylov` (CVODE set up): one CV_ONE_STEP call a step,
+    samples from CVODE's own interpolant (CVodeGetDky into the vector views[1])."""
+    y_view, dky, dky_view = views
+    t_ret = ctypes.c_double()
+
+    def advance():
+        flag = lib.CVode(mem, float(t_end), yy, ctypes.byref(t_ret), CV_ONE_STEP)
+        if raised:
+            raise raised[0]
+        if flag < 0:
+            return cvode_jit.flag_message(flag)
+        return t_ret.value, y_view.copy(), flag == cvode_jit.CV_ROOT_RETURN
+
+    def interpolate(ts):
+        rows = []
+        for tq in ts:
+            lib.check(lib.CVodeGetDky(mem, float(tq), 0, dky), "CVodeGetDky")
+            rows.append(dky_view.copy())
+        return np.stack(rows)
+
+    return step_loop(x0, t_end, save, progress, advance, interpolate)
