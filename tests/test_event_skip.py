@@ -79,3 +79,30 @@ def test_skip_changes_no_contact(monkeypatch):
     np.testing.assert_array_equal(with_skip.y[-1], without.y[-1])
     assert plain.event_kernel_calls == plain.event_calls
     assert model.event_kernel_calls < model.event_calls
+
+
+def test_threaded_kernel_skips_far_obstacles_and_gives_the_same_value():
+    """The threaded event kernel computes a body's obstacle gaps only where their bound from
+    its last computed position could be at or below the cap (gaps._min_gap_par): on a path
+    that drives UAV 0 into obstacle 0 (the others drifting), every value is the serial
+    kernel's, and at the end only the bodies near an obstacle were computed there."""
+    sc = uavland.scenarios.random(N, 3, seed=2)
+    threaded = Kernels(sc.params, interaction_radius=40.0, threaded=True)
+    fresh = Kernels(sc.params, interaction_radius=40.0, threaded=False)
+    x0 = sc.initial_state()
+    centre, radius = np.asarray(sc.params.obstacle_center[0]), sc.params.obstacle_radius[0]
+    aim = x0.copy()
+    aim[0:3] = centre + np.array([0.0, 0.0, radius - 1.0])  # 1 m inside the obstacle
+    drift = np.random.default_rng(7).normal(scale=0.5, size=x0.shape)
+    values = []
+    for s in np.linspace(0.0, 1.0, 1500):
+        x = (1 - s) * x0 + s * (aim + drift)
+        got = threaded.event_gap(x)
+        assert got == min(fresh.min_gap(x), EVENT_GAP_CAP)
+        values.append(got)
+    assert min(values) < 0 < max(values)  # UAV 0 went through the obstacle's surface
+    ref, ref_gap = threaded._obstacle_refs
+    rows = np.concatenate([x.reshape(N, 4, 3)[:, 0], x.reshape(N, 4, 3)[:, 2]])
+    computed_last = np.all(ref == rows, axis=1)
+    assert computed_last[0] and ref_gap[0] < 0  # UAV 0, inside obstacle 0
+    assert computed_last.sum() < 0.2 * rows.shape[0]  # the far bodies were skipped

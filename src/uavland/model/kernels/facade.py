@@ -8,12 +8,7 @@ import numba as nb
 import numpy as np
 
 from uavland.model.control import ExactGradientLaw, PaperLaw, RelativeLaw
-from uavland.model.kernels.bundles import (
-    PLATFORM,
-    UAV,
-    ModelArrays,
-    pair_list,
-)
+from uavland.model.kernels.bundles import PLATFORM, UAV, ModelArrays, pair_list
 from uavland.model.kernels.forces import _force, _relative_kinetic, _rhs_into, _rhs_into_rows
 from uavland.model.kernels.gaps import _diagnostics, _gaps, _gaps_arg, _min_gap, _min_gap_par
 from uavland.model.kernels.jacobian import _block_jac, _block_jac_par, _dense_jac_into, _force_jac
@@ -171,6 +166,9 @@ class Kernels:
         elif self.threaded and R is None:
             raise ValueError("threaded: the threaded kernels need an interaction_radius")
         self._chunks = np.empty((PAIR_CHUNKS, self.n, 8)) if self.threaded else None
+        # the threaded event kernel's per-body (position, obstacle gap) references (_min_gap_par)
+        rows = 2 * self.n if self.threaded else 0
+        self._obstacle_refs = (np.zeros((rows, 3)), np.full(rows, -np.inf))
         self._local = None  # the threaded RHS's pairs (see local_pairs)
         self._jac_chunks = None
         self._rows = None  # the all-pairs row sums' buffer (see _pair_rows)
@@ -473,6 +471,8 @@ class Kernels:
         EVENT_CLEAR_SLACK), and the pairs not listed are beyond contact + cap while the list
         holds: the value is exactly EVENT_GAP_CAP, as the kernel would give. No contact can be
         missed; ``event_calls`` and ``event_kernel_calls`` count the calls and the kernel runs.
+        The threaded kernel also skips each body's obstacle gaps while they are provably above
+        the cap (``gaps._min_gap_par``): the same value.
         """
         x = np.asarray(x, dtype=float)
         self.event_calls += 1
@@ -487,8 +487,11 @@ class Kernels:
                 if _two_largest_moves(x, clear[0]) < clear[1]:
                     return EVENT_GAP_CAP
         self.event_kernel_calls += 1
-        smallest = _min_gap_par if self.threaded else _min_gap
-        g = float(smallest(x, self.n, *self._gap_args(), *lists))
+        if self.threaded:  # each body's obstacle gaps skipped while above the cap (see there)
+            above = (*self._obstacle_refs, EVENT_GAP_CAP + EVENT_CLEAR_SLACK)
+            g = float(_min_gap_par(x, self.n, *self._gap_args(), *lists, *above))
+        else:
+            g = float(_min_gap(x, self.n, *self._gap_args(), *lists))
         margin = g - EVENT_GAP_CAP - EVENT_CLEAR_SLACK
         self._clear = (x.copy(), margin, lists) if self.n > 64 and margin > 0 else None
         return min(g, EVENT_GAP_CAP)

@@ -17,9 +17,8 @@ LANDING_CAP = 0.5
 
 # -- clearances ----------------------------------------------------------------------------------
 @_inline
-def _body_gaps(x, base, r, eta, oc, ro):
-    """(smallest wall gap, its wall 0..5, smallest obstacle gap (inf if none), its obstacle)
-    of the body at x[base:base + 3] with radius r."""
+def _wall_gap(x, base, r, eta):
+    """(smallest wall gap, its wall 0..5) of the body at x[base:base + 3] with radius r."""
     wall = np.inf
     wall_at = -1
     for a in range(3):
@@ -29,6 +28,12 @@ def _body_gaps(x, base, r, eta, oc, ro):
             if g < wall:
                 wall = g
                 wall_at = a + 3 * side
+    return wall, wall_at
+
+
+@_inline
+def _obstacle_gap(x, base, r, oc, ro):
+    """(smallest obstacle gap (inf if none), its obstacle) of the body at x[base:base + 3]."""
     obstacle = np.inf
     obstacle_at = -1
     for o in range(oc.shape[0]):
@@ -40,6 +45,15 @@ def _body_gaps(x, base, r, eta, oc, ro):
         if g < obstacle:
             obstacle = g
             obstacle_at = o
+    return obstacle, obstacle_at
+
+
+@_inline
+def _body_gaps(x, base, r, eta, oc, ro):
+    """(smallest wall gap, its wall 0..5, smallest obstacle gap (inf if none), its obstacle)
+    of the body at x[base:base + 3] with radius r."""
+    wall, wall_at = _wall_gap(x, base, r, eta)
+    obstacle, obstacle_at = _obstacle_gap(x, base, r, oc, ro)
     return wall, wall_at, obstacle, obstacle_at
 
 
@@ -119,16 +133,36 @@ def _gaps_arg(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v, cross):
 
 
 @_pjit
-def _min_gap_par(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v, cross):
-    """The smallest of :func:`_gaps` on numba's threads (the same number: a minimum is exact)."""
+def _min_gap_par(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v, cross, ref, ref_gap, above):
+    """The smallest of :func:`_gaps` where it is at most ``above`` (then the same number: a
+    minimum is exact), else a number above it; on numba's threads.
+
+    A body's obstacle gaps are its costly part (20 obstacles for 20,000 bodies: ~80 % of
+    the call at n = 10,000). Each of them is 1-Lipschitz in the body's position, so for the
+    body row (UAV i -> i, platform i -> n + i) at ref[row] (3,) with smallest obstacle gap
+    ref_gap[row] there, ref_gap[row] - |x - ref[row]| bounds them from below: while that
+    exceeds ``above`` they are not computed, and it stands in for them. Otherwise they are,
+    and (ref[row], ref_gap[row]) are set to the body's position and smallest obstacle gap
+    at x (so ref_gap = -inf computes every body on the first call). Walls, own-platform
+    sides and the listed pairs are always computed."""
     chunks = 3 * PAIR_CHUNKS
     best = np.full(2 * n + chunks, np.inf)
     for row in nb.prange(2 * n):
         i = row % n
         body = row // n
+        base = 12 * i + 6 * body
         r = rp[i] if body == 0 else rv[i]
-        wall, _, obstacle, _ = _body_gaps(x, 12 * i + 6 * body, r, eta, oc, ro)
-        best[row] = min(wall, obstacle)
+        h2 = 0.0
+        for a in range(3):
+            t = x[base + a] - ref[row, a]
+            h2 += t * t
+        obstacle = ref_gap[row] - np.sqrt(h2)
+        if not obstacle > above:
+            obstacle = _obstacle_gap(x, base, r, oc, ro)[0]
+            for a in range(3):
+                ref[row, a] = x[base + a]
+            ref_gap[row] = obstacle
+        best[row] = min(_wall_gap(x, base, r, eta)[0], obstacle)
         if body == 0:
             best[row] = min(best[row], _own_side_gap(x, i, rp[i] + rv[i]))
     for c in nb.prange(chunks):
