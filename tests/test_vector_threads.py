@@ -21,7 +21,7 @@ import uavland
 from uavland.backends import cvode, cvode_jit, cvode_krylov
 from uavland.backends.base import SaveAt
 from uavland.backends.cvode import integrate_cvode
-from uavland.model.kernels import Kernels
+from uavland.model.kernels import Kernels, nvector_ops
 
 if not cvode_jit.available():
     if os.environ.get("CI") == "true":  # CI installs scikit-sundae's wheels: they must be found
@@ -56,6 +56,7 @@ class Vectors:
             "N_VCompare": (None, [_d, _p, _p]),
             "N_VDotProd": (_d, [_p, _p]),
             "N_VMaxNorm": (_d, [_p]),
+            "N_VMin": (_d, [_p]),
             "N_VWrmsNorm": (_d, [_p, _p]),
             "N_VWrmsNormMask": (_d, [_p, _p, _p]),
             "N_VWL2Norm": (_d, [_p, _p]),
@@ -104,13 +105,7 @@ def fill(vs: Vectors, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 
 def test_every_listed_serial_operation_is_replaced(vectors):
     vs = vectors(threaded=True)
-    assert vs.replaced == len(cvode_krylov_ops()) == 15
-
-
-def cvode_krylov_ops():
-    from uavland.model.kernels import nvector_ops
-
-    return nvector_ops.OPS
+    assert vs.replaced == len(nvector_ops.OPS) == 16
 
 
 @pytest.mark.parametrize("threaded", [False, True])
@@ -153,6 +148,7 @@ def test_reductions_are_numpy_to_rounding_and_the_same_on_any_thread_count(vecto
             [
                 core.N_VDotProd(a, w),
                 core.N_VMaxNorm(a),
+                core.N_VMin(a),
                 core.N_VWrmsNorm(a, w),
                 core.N_VWrmsNormMask(a, w, m),
                 core.N_VWL2Norm(a, w),
@@ -164,13 +160,14 @@ def test_reductions_are_numpy_to_rounding_and_the_same_on_any_thread_count(vecto
         [
             np.dot(x, y),
             np.abs(x).max(),
+            x.min(),
             np.sqrt(np.mean((x * y) ** 2)),
             np.sqrt(np.sum(mask * (x * y) ** 2) / M),
             np.sqrt(np.sum((x * y) ** 2)),
             np.abs(x).sum(),
         ]
     )
-    scale = np.array([np.abs(x * y).sum(), 1.0, 1.0, 1.0, 1.0, np.abs(x).sum()])
+    scale = np.array([np.abs(x * y).sum(), 1.0, 1.0, 1.0, 1.0, 1.0, np.abs(x).sum()])
     np.testing.assert_allclose(reductions(serial), want, rtol=0.0, atol=1e-14 * scale.max())
     before = numba.get_num_threads()
     try:

@@ -185,6 +185,19 @@ def _max_abs(x):
     return part.max()
 
 
+@_pjit
+def _min(x):
+    m = x.size
+    part = np.full(BLOCKS, np.inf)
+    for k in nb.prange(BLOCKS):
+        start, stop = _block(k, m)
+        s = np.inf
+        for i in range(start, stop):
+            s = min(s, x[i])
+        part[k] = s
+    return part.min()
+
+
 # -- the C functions (SUNDIALS' N_Vector_Ops signatures) -------------------------------------------
 # One threaded call first: it starts numba's threading layer, whose symbols (allocate_sched,
 # ...) a cfunc loaded from the cache must find, else LLVM aborts the process.
@@ -244,6 +257,11 @@ def _c_max_norm(x):
     return _max_abs(vector_view(x))
 
 
+@cfunc(_R(_V), cache=True)
+def _c_min(x):
+    return _min(vector_view(x))
+
+
 @cfunc(_R(_V, _V), cache=True)
 def _c_wrms_norm(x, w):
     xv = vector_view(x)
@@ -285,6 +303,7 @@ OPS = {
     "N_VAddConst_Serial": _c_add_const,
     "N_VDotProd_Serial": _c_dot_prod,
     "N_VMaxNorm_Serial": _c_max_norm,
+    "N_VMin_Serial": _c_min,
     "N_VWrmsNorm_Serial": _c_wrms_norm,
     "N_VWrmsNormMask_Serial": _c_wrms_norm_mask,
     "N_VWL2Norm_Serial": _c_wl2_norm,
