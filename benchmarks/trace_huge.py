@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import uavland
+from uavland.backends.cvode import integrate_cvode
 from uavland.model.kernels import local
 from uavland.model.kernels.facade import Kernels
 
@@ -27,6 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import save_json  # noqa: E402
 
 TIMED = ("rhs", "local_pairs", "_verlet", "event_gap", "block_jacobian", "diagnostics", "pairs")
+# the parts called by the solver or simulate() itself (not from inside one another)
+TOP = ("rhs", "event_gap", "psolve", "jv", "block_jacobian", "diagnostics")
 
 
 def _timed(owner, name: str, acc: dict, calls: dict, label: str | None = None) -> None:
@@ -71,6 +74,9 @@ def main() -> None:
     args = ap.parse_args()
     small = uavland.scenarios.random(50, 20, seed=1, avoid_other_platforms=True)
     uavland.simulate(small, t_end=1.0, rtol=1e-6, atol=1e-8, interaction_radius=60.0)
+    model = Kernels(small.params, interaction_radius=60.0, threaded=True)  # the threaded kernels
+    integrate_cvode(small.initial_state(), model, 1.0, linear="krylov", max_points=10)
+    model.diagnostics(small.initial_state()[None, :])
     acc: dict = {}
     calls: dict = {}
     for name in TIMED:
@@ -91,9 +97,13 @@ def main() -> None:
     print(f"wall {wall:.2f} s, steps {s.steps}, RHS calls {s.nfev}, {res.status.value}")
     for name in sorted(acc, key=lambda k: -acc[k]):
         print(f"  {name:16s} {acc[name]:8.2f} s  {calls[name]:6d} calls")
+    rest = wall - sum(acc.get(k, 0.0) for k in TOP)
+    per_step = rest / s.steps * 1e3
+    print(f"  the rest: CVODE's own work and Python, {rest:.2f} s ({per_step:.2f} ms a step)")
     if args.output is not None:
         record = {"wall_s": wall, "steps": s.steps, "nfev": s.nfev, "status": res.status.value}
         record["parts"] = {k: {"s": acc[k], "calls": calls[k]} for k in acc}
+        record["rest_s"] = rest
         save_json(args.output, record)
 
 

@@ -528,18 +528,29 @@ def test_fast_body_fields_match_the_body_field():
         assert np.max(np.abs(got[row] - want)) <= ROUNDING * np.max(np.abs(want)), row
 
 
-def test_two_largest_moves_is_the_sum_of_the_two_largest_displacements():
-    from uavland.model.kernels.pairs import _two_largest_moves
+@pytest.mark.parametrize("n", [7, 1001])
+def test_two_largest_moves_is_the_sum_of_the_two_largest_displacements(n):
+    """The serial check and its threaded twin (fixed blocks of bodies, then merged): the sum
+    of the two largest centre displacements, the same number from both; also with the two
+    largest in one block, and with a tie."""
+    from uavland.model.kernels.pairs import _two_largest_moves, _two_largest_moves_par
 
     rng = np.random.default_rng(4)
-    n = 7
     ref = rng.normal(size=12 * n)
-    x = ref + rng.normal(size=12 * n)
-    blocks = (x - ref).reshape(n, 4, 3)
-    moves = np.linalg.norm(np.concatenate([blocks[:, 0], blocks[:, 2]]), axis=1)  # centres only
-    top = np.sort(moves)[-2:]
-    assert _two_largest_moves(x, ref) == pytest.approx(top.sum(), rel=1e-14)
-    assert _two_largest_moves(ref, ref) == 0.0
+    for case in ("random", "one block", "tie"):
+        x = ref + rng.normal(size=12 * n)
+        if case == "one block":
+            x[0:3] += 50.0  # UAV 0 and platform 0: both in the first block
+            x[6:9] -= 40.0
+        elif case == "tie":
+            x[12 * (n - 1) : 12 * (n - 1) + 3] = ref[12 * (n - 1) : 12 * (n - 1) + 3] + 30.0
+            x[6:9] = ref[6:9] + 30.0
+        blocks = (x - ref).reshape(n, 4, 3)
+        moves = np.linalg.norm(np.concatenate([blocks[:, 0], blocks[:, 2]]), axis=1)
+        top = np.sort(moves)[-2:]  # centres only
+        assert _two_largest_moves(x, ref) == pytest.approx(top.sum(), rel=1e-14)
+        assert _two_largest_moves_par(x, ref) == _two_largest_moves(x, ref)
+    assert _two_largest_moves(ref, ref) == 0.0 == _two_largest_moves_par(ref, ref)
 
 
 def test_filled_pair_gains_are_the_gathered_ones():

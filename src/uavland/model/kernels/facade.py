@@ -17,6 +17,7 @@ from uavland.model.kernels.pairs import (
     _all_cross,
     _all_pairs,
     _two_largest_moves,
+    _two_largest_moves_par,
     off_diagonal_value,
     pair_gains,
     verlet_lists,
@@ -166,6 +167,7 @@ class Kernels:
         elif self.threaded and R is None:
             raise ValueError("threaded: the threaded kernels need an interaction_radius")
         self._chunks = np.empty((PAIR_CHUNKS, self.n, 8)) if self.threaded else None
+        self._moves = _two_largest_moves_par if self.threaded else _two_largest_moves
         # the threaded event kernel's per-body (position, obstacle gap) references (_min_gap_par)
         rows = 2 * self.n if self.threaded else 0
         self._obstacle_refs = (np.zeros((rows, 3)), np.full(rows, -np.inf))
@@ -231,7 +233,7 @@ class Kernels:
         x = np.asarray(x, dtype=float)
         near = NEAR_SKIN * self.interaction_radius
         held = self._local
-        if held is not None and _two_largest_moves(x, held.near_at) < near:
+        if held is not None and self._moves(x, held.near_at) < near:
             return held
         pl = self._cut_list(x, self._skin - near)
         if held is None or held.cut_list is not pl:
@@ -261,7 +263,7 @@ class Kernels:
         x = np.asarray(x, dtype=float)
         held = self._verlet_lists.get(key)
         keep = skin if keep is None else keep
-        if held is not None and _two_largest_moves(x, held[1]) < keep:
+        if held is not None and self._moves(x, held[1]) < keep:
             return held[0], False
         blocks = x.reshape(self.n, 4, 3)
         lists = verlet_lists(blocks[:, 0], blocks[:, 2], radius + skin, bool(self.threaded))
@@ -484,7 +486,7 @@ class Kernels:
             lists = self._verlet(x, "event", self._max_reach + EVENT_GAP_CAP, EVENT_SKIN)[0]
             clear = self._clear
             if clear is not None and clear[2] is lists:
-                if _two_largest_moves(x, clear[0]) < clear[1]:
+                if self._moves(x, clear[0]) < clear[1]:
                     return EVENT_GAP_CAP
         self.event_kernel_calls += 1
         if self.threaded:  # each body's obstacle gaps skipped while above the cap (see there)
