@@ -32,6 +32,7 @@ __all__ = [
     "available",
     "supported",
     "run_one_call",
+    "scikit_sundae_settings",
     "library_folder",
     "flag_message",
     "CompiledRun",
@@ -206,6 +207,24 @@ class CompiledRun(NamedTuple):
     njev: int
 
 
+def scikit_sundae_settings(lib: _Sundials, mem, root, t_end: float) -> None:
+    """The solver settings of scikit-sundae's CVODE (its defaults, as the scikit-sundae path
+    runs in backends/cvode.py) on the CVODE object mem, with the root function root (one
+    function, direction -1: a gap closing) and the stop time t_end."""
+    check = lib.check
+    check(lib.CVodeSetMaxNonlinIters(mem, 3), "CVodeSetMaxNonlinIters")
+    check(lib.CVodeSetMaxConvFails(mem, 10), "CVodeSetMaxConvFails")
+    check(lib.CVodeRootInit(mem, 1, root), "CVodeRootInit")
+    direction = (ctypes.c_int * 1)(-1)
+    check(lib.CVodeSetRootDirection(mem, direction), "CVodeSetRootDirection")
+    check(lib.CVodeSetInitStep(mem, 0.0), "CVodeSetInitStep")
+    check(lib.CVodeSetMinStep(mem, 0.0), "CVodeSetMinStep")
+    check(lib.CVodeSetMaxStep(mem, 0.0), "CVodeSetMaxStep")
+    check(lib.CVodeSetMaxOrd(mem, 5), "CVodeSetMaxOrd")
+    check(lib.CVodeSetMaxNumSteps(mem, MAX_NUM_STEPS), "CVodeSetMaxNumSteps")
+    check(lib.CVodeSetStopTime(mem, float(t_end)), "CVodeSetStopTime")
+
+
 def run_one_call(
     model, x0: np.ndarray, t_end: float, rtol: float, atol: float, progress=None
 ) -> CompiledRun:
@@ -246,17 +265,7 @@ def run_one_call(
         LS = lib.SUNLinSol_Dense(yy, A, ctx)
         check(lib.CVodeSetLinearSolver(mem, LS, A), "CVodeSetLinearSolver")
         check(lib.CVodeSetJacFn(mem, cvode_calls.JACOBIAN.address), "CVodeSetJacFn")
-        check(lib.CVodeSetMaxNonlinIters(mem, 3), "CVodeSetMaxNonlinIters")
-        check(lib.CVodeSetMaxConvFails(mem, 10), "CVodeSetMaxConvFails")
-        check(lib.CVodeRootInit(mem, 1, cvode_calls.ROOT.address), "CVodeRootInit")
-        direction = (ctypes.c_int * 1)(-1)
-        check(lib.CVodeSetRootDirection(mem, direction), "CVodeSetRootDirection")
-        check(lib.CVodeSetInitStep(mem, 0.0), "CVodeSetInitStep")
-        check(lib.CVodeSetMinStep(mem, 0.0), "CVodeSetMinStep")
-        check(lib.CVodeSetMaxStep(mem, 0.0), "CVodeSetMaxStep")
-        check(lib.CVodeSetMaxOrd(mem, 5), "CVodeSetMaxOrd")
-        check(lib.CVodeSetMaxNumSteps(mem, MAX_NUM_STEPS), "CVodeSetMaxNumSteps")
-        check(lib.CVodeSetStopTime(mem, float(t_end)), "CVodeSetStopTime")
+        scikit_sundae_settings(lib, mem, cvode_calls.ROOT.address, t_end)
         chunk = _ALL_STEPS if progress is None else PROGRESS_CHUNK
         pieces_t, pieces_y, flag = [], [], 0
         while flag == 0:
