@@ -101,15 +101,33 @@ def _compare(c, x, z):
 
 
 # -- reductions: BLOCKS fixed blocks, four running sums each, added in order -----------------------
+DOT, SQUARE, MASKED_SQUARE, ABS = range(4)  # the terms of _block_sum
+
+
 @_inline
 def _block(k, m):
     """The index range [start, stop) of block k of a vector of length m."""
     return k * m // BLOCKS, (k + 1) * m // BLOCKS
 
 
+@_inline
+def _term(kind, x, y, mask, i):
+    """Term i of a sum: x_i y_i (DOT), (x_i y_i)^2 (SQUARE; MASKED_SQUARE where mask_i > 0,
+    else 0) or |x_i| (ABS)."""
+    if kind == ABS:
+        return abs(x[i])
+    t = x[i] * y[i]
+    if kind == DOT:
+        return t
+    if kind == MASKED_SQUARE and not mask[i] > 0.0:
+        return 0.0
+    return t * t
+
+
 @_pjit
-def _sum_prod(x, y, weighted_square):
-    """sum x_i y_i, or with weighted_square sum (x_i y_i)^2."""
+def _block_sum(x, y, mask, kind):
+    """The sum of the terms :func:`_term` of ``kind``: four running sums in each of BLOCKS
+    fixed blocks (the adder's latency bounds a single one), the blocks added in order."""
     m = x.size
     part = np.zeros(BLOCKS)
     for k in nb.prange(BLOCKS):
@@ -117,18 +135,13 @@ def _sum_prod(x, y, weighted_square):
         s0 = s1 = s2 = s3 = 0.0
         i = start
         while i + 4 <= stop:
-            t0, t1 = x[i] * y[i], x[i + 1] * y[i + 1]
-            t2, t3 = x[i + 2] * y[i + 2], x[i + 3] * y[i + 3]
-            if weighted_square:
-                t0, t1, t2, t3 = t0 * t0, t1 * t1, t2 * t2, t3 * t3
-            s0 += t0
-            s1 += t1
-            s2 += t2
-            s3 += t3
+            s0 += _term(kind, x, y, mask, i)
+            s1 += _term(kind, x, y, mask, i + 1)
+            s2 += _term(kind, x, y, mask, i + 2)
+            s3 += _term(kind, x, y, mask, i + 3)
             i += 4
         while i < stop:
-            t = x[i] * y[i]
-            s0 += t * t if weighted_square else t
+            s0 += _term(kind, x, y, mask, i)
             i += 1
         part[k] = (s0 + s1) + (s2 + s3)
     total = 0.0
@@ -138,62 +151,15 @@ def _sum_prod(x, y, weighted_square):
 
 
 @_pjit
-def _sum_masked_square(x, w, mask):
-    """sum over mask_i > 0 of (x_i w_i)^2."""
-    m = x.size
-    part = np.zeros(BLOCKS)
-    for k in nb.prange(BLOCKS):
-        start, stop = _block(k, m)
-        s = 0.0
-        for i in range(start, stop):
-            if mask[i] > 0.0:
-                t = x[i] * w[i]
-                s += t * t
-        part[k] = s
-    total = 0.0
-    for k in range(BLOCKS):
-        total += part[k]
-    return total
-
-
-@_pjit
-def _sum_abs(x):
-    m = x.size
-    part = np.zeros(BLOCKS)
-    for k in nb.prange(BLOCKS):
-        start, stop = _block(k, m)
-        s = 0.0
-        for i in range(start, stop):
-            s += abs(x[i])
-        part[k] = s
-    total = 0.0
-    for k in range(BLOCKS):
-        total += part[k]
-    return total
-
-
-@_pjit
-def _max_abs(x):
-    m = x.size
-    part = np.zeros(BLOCKS)
-    for k in nb.prange(BLOCKS):
-        start, stop = _block(k, m)
-        s = 0.0
-        for i in range(start, stop):
-            s = max(s, abs(x[i]))
-        part[k] = s
-    return part.max()
-
-
-@_pjit
-def _min(x):
+def _block_min(x, of_abs):
+    """min x_i, or with of_abs min -|x_i| (= -max |x_i|), over BLOCKS fixed blocks (exact)."""
     m = x.size
     part = np.full(BLOCKS, np.inf)
     for k in nb.prange(BLOCKS):
         start, stop = _block(k, m)
         s = np.inf
         for i in range(start, stop):
-            s = min(s, x[i])
+            s = min(s, -abs(x[i]) if of_abs else x[i])
         part[k] = s
     return part.min()
 
@@ -249,39 +215,43 @@ def _c_add_const(x, b, z):
 
 @cfunc(_R(_V, _V), cache=True)
 def _c_dot_prod(x, y):
-    return _sum_prod(vector_view(x), vector_view(y), False)
+    xv = vector_view(x)
+    return _block_sum(xv, vector_view(y), xv, DOT)
 
 
 @cfunc(_R(_V), cache=True)
 def _c_max_norm(x):
-    return _max_abs(vector_view(x))
+    return -_block_min(vector_view(x), True)  # max |x_i| = -min(-|x_i|)
 
 
 @cfunc(_R(_V), cache=True)
 def _c_min(x):
-    return _min(vector_view(x))
+    return _block_min(vector_view(x), False)
 
 
 @cfunc(_R(_V, _V), cache=True)
 def _c_wrms_norm(x, w):
     xv = vector_view(x)
-    return np.sqrt(_sum_prod(xv, vector_view(w), True) / xv.size)
+    return np.sqrt(_block_sum(xv, vector_view(w), xv, SQUARE) / xv.size)
 
 
 @cfunc(_R(_V, _V, _V), cache=True)
 def _c_wrms_norm_mask(x, w, mask):
     xv = vector_view(x)
-    return np.sqrt(_sum_masked_square(xv, vector_view(w), vector_view(mask)) / xv.size)
+    total = _block_sum(xv, vector_view(w), vector_view(mask), MASKED_SQUARE)
+    return np.sqrt(total / xv.size)
 
 
 @cfunc(_R(_V, _V), cache=True)
 def _c_wl2_norm(x, w):
-    return np.sqrt(_sum_prod(vector_view(x), vector_view(w), True))
+    xv = vector_view(x)
+    return np.sqrt(_block_sum(xv, vector_view(w), xv, SQUARE))
 
 
 @cfunc(_R(_V), cache=True)
 def _c_l1_norm(x):
-    return _sum_abs(vector_view(x))
+    xv = vector_view(x)
+    return _block_sum(xv, xv, xv, ABS)
 
 
 @cfunc(types.void(_R, _V, _V), cache=True)
