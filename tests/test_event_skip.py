@@ -102,7 +102,11 @@ def test_threaded_kernel_skips_far_obstacles_and_gives_the_same_value():
         values.append(got)
     assert min(values) < 0 < max(values)  # UAV 0 went through the obstacle's surface
     ref, ref_gap = threaded._obstacle_refs
-    rows = np.concatenate([x.reshape(N, 4, 3)[:, 0], x.reshape(N, 4, 3)[:, 2]])
-    computed_last = np.all(ref == rows, axis=1)
+
+    def centres(state):  # (2 N, 3): the UAVs', then the platforms'
+        blocks = state.reshape(N, 4, 3)
+        return np.concatenate([blocks[:, 0], blocks[:, 2]])
+
+    computed_last = np.all(centres(ref) == centres(x), axis=1)
     assert computed_last[0] and ref_gap[0] < 0  # UAV 0, inside obstacle 0
-    assert computed_last.sum() < 0.2 * rows.shape[0]  # the far bodies were skipped
+    assert computed_last.sum() < 0.2 * computed_last.size  # the far bodies were skipped

@@ -14,9 +14,9 @@ preconditioner and J v: the same :class:`KrylovCalls` that the scikit-sundae pat
 With ``threaded_ops`` the state vector's ops table gets the C functions of
 :mod:`uavland.model.kernels.nvector_ops` in place of the serial ones before anything clones
 it, so every vector of CVODE and GMRES runs them: the element-wise operations give the same
-bits, the norms and dot products differ at rounding level (another order of the sums), so the
-steps differ from scikit-sundae's there. Without it the run is scikit-sundae's step by step
-(the same steps and bits; tested).
+bits (but for a linear sum with a = +-b: see there), the norms and dot products differ at
+rounding level (another order of the sums), so the steps differ from scikit-sundae's there.
+Without it the run is scikit-sundae's step by step (the same steps and bits; tested).
 
 Used by ``integrate_cvode`` for a threaded model's Krylov run stepped from Python
 (``vector_threads``) when :func:`uavland.backends.cvode_jit.available`.
@@ -35,7 +35,7 @@ from uavland.backends._record import Recorder
 __all__ = ["KrylovCalls", "run_krylov", "step_loop", "install_threaded_ops", "SUN_PREC_LEFT"]
 
 SUN_PREC_LEFT = 1  # SUNDIALS' preconditioning side (scikit-sundae's CVODEPrecond default)
-CV_NORMAL, CV_ONE_STEP = 1, 2
+CV_ONE_STEP = 2  # CVode's itask: return after each internal step
 _OPS_SLOTS = 64  # function pointers of N_Vector_Ops searched (SUNDIALS 7.x has 57)
 
 _d, _i, _p = ctypes.c_double, ctypes.c_int, ctypes.c_void_p

@@ -168,9 +168,9 @@ class Kernels:
             raise ValueError("threaded: the threaded kernels need an interaction_radius")
         self._chunks = np.empty((PAIR_CHUNKS, self.n, 8)) if self.threaded else None
         self._moves = _two_largest_moves_par if self.threaded else _two_largest_moves
-        # the threaded event kernel's per-body (position, obstacle gap) references (_min_gap_par)
+        # the threaded event kernel's per-body references: a state (its centres), obstacle gaps
         rows = 2 * self.n if self.threaded else 0
-        self._obstacle_refs = (np.zeros((rows, 3)), np.full(rows, -np.inf))
+        self._obstacle_refs = (np.zeros(6 * rows), np.full(rows, -np.inf))
         self._local = None  # the threaded RHS's pairs (see local_pairs)
         self._jac_chunks = None
         self._rows = None  # the all-pairs row sums' buffer (see _pair_rows)

@@ -8,6 +8,7 @@ import numpy as np
 from uavland.model.kernels._jit import _inline, _jit, _pjit
 from uavland.model.kernels.bundles import PLATFORM, UAV
 from uavland.model.kernels.forces import NO_ROWS, _force_parts_into, _force_work, _relative_kinetic
+from uavland.model.kernels.pairs import _move2
 from uavland.model.kernels.threaded import PAIR_CHUNKS
 
 # model.potentials.LANDING_CAP, written out here so that the numba cache (keyed by the kernel
@@ -139,11 +140,12 @@ def _min_gap_par(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v, cross, ref, ref_ga
 
     A body's obstacle gaps are its costly part (20 obstacles for 20,000 bodies: ~80 % of
     the call at n = 10,000). Each of them is 1-Lipschitz in the body's position, so for the
-    body row (UAV i -> i, platform i -> n + i) at ref[row] (3,) with smallest obstacle gap
-    ref_gap[row] there, ref_gap[row] - |x - ref[row]| bounds them from below: while that
-    exceeds ``above`` they are not computed, and it stands in for them. Otherwise they are,
-    and (ref[row], ref_gap[row]) are set to the body's position and smallest obstacle gap
-    at x (so ref_gap = -inf computes every body on the first call). Walls, own-platform
+    body row (UAV i -> i, platform i -> n + i) at its centre in the state-shaped ref (12 n,),
+    with smallest obstacle gap ref_gap[row] there, ref_gap[row] less its displacement since
+    (``pairs._move2``) bounds them from below: while that exceeds ``above`` they are not
+    computed, and it stands in for them. Otherwise they are, and the body's centre in ref and
+    ref_gap[row] are set to its position and smallest obstacle gap at x (so ref_gap = -inf
+    computes every body on the first call). Walls, own-platform
     sides and the listed pairs are always computed."""
     chunks = 3 * PAIR_CHUNKS
     best = np.full(2 * n + chunks, np.inf)
@@ -152,15 +154,11 @@ def _min_gap_par(x, n, rp, rv, eta, oc, ro, pairs_u, pairs_v, cross, ref, ref_ga
         body = row // n
         base = 12 * i + 6 * body
         r = rp[i] if body == 0 else rv[i]
-        h2 = 0.0
-        for a in range(3):
-            t = x[base + a] - ref[row, a]
-            h2 += t * t
-        obstacle = ref_gap[row] - np.sqrt(h2)
+        obstacle = ref_gap[row] - np.sqrt(_move2(x, ref, row, n))
         if not obstacle > above:
             obstacle = _obstacle_gap(x, base, r, oc, ro)[0]
             for a in range(3):
-                ref[row, a] = x[base + a]
+                ref[base + a] = x[base + a]
             ref_gap[row] = obstacle
         best[row] = min(_wall_gap(x, base, r, eta)[0], obstacle)
         if body == 0:

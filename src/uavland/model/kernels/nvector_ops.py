@@ -8,10 +8,11 @@ the adder's latency, not by memory).
 
 Here are the same operations as numba ``cfunc`` s whose pointers replace the serial ones in a
 vector's ops table (``backends.cvode_krylov``; every vector CVODE and GMRES clone from it
-inherits them). The element-wise ones run on numba's threads (the same bits as serial). The
-reductions sum :data:`BLOCKS` fixed blocks of the vector, each with four running sums, and
-add the blocks' sums in order: the result does not depend on the number of threads, but
-differs from SUNDIALS' one running sum at rounding level.
+inherits them). The element-wise ones run on numba's threads and give the same bits as
+SUNDIALS', except a linear sum a x + b y with a = +-b (not +-1), which SUNDIALS forms as
+a (x +- y), one rounding fewer. The reductions sum :data:`BLOCKS` fixed blocks of the
+vector, each with four running sums, and add the blocks' sums in order: the result does not
+depend on the number of threads, but differs from SUNDIALS' one running sum at rounding level.
 
 The vector's data is reached through its structs, as ``cvode_calls`` does: the content is
 the first field of the N_Vector, its length the content's first field (a 32-bit

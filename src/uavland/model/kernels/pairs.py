@@ -299,24 +299,6 @@ def _max_move2(x, ref):
     return worst
 
 
-@_jit
-def _two_largest_moves(x, ref):
-    """The sum of the two largest displacements (m) of UAV or platform centres between states
-    x and ref: no distance between two centres has changed by more."""
-    n = x.shape[0] // 12
-    first = 0.0
-    second = 0.0
-    for row in range(2 * n):
-        d2 = _move2(x, ref, row, n)
-        if d2 > second:
-            if d2 > first:
-                second = first
-                first = d2
-            else:
-                second = d2
-    return np.sqrt(first) + np.sqrt(second)
-
-
 @_inline
 def _keep_two_largest(d2, first, second):
     """(first, second) after d2: the two largest values seen."""
@@ -325,6 +307,18 @@ def _keep_two_largest(d2, first, second):
             return d2, first
         return first, d2
     return first, second
+
+
+@_jit
+def _two_largest_moves(x, ref):
+    """The sum of the two largest displacements (m) of UAV or platform centres between states
+    x and ref: no distance between two centres has changed by more."""
+    n = x.shape[0] // 12
+    first = 0.0
+    second = 0.0
+    for row in range(2 * n):
+        first, second = _keep_two_largest(_move2(x, ref, row, n), first, second)
+    return np.sqrt(first) + np.sqrt(second)
 
 
 @_pjit
