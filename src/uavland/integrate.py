@@ -7,7 +7,8 @@ output type with one dense-output form) and is found by name in its registry:
 
 * ``"cvode"`` (default): SUNDIALS CVODE BDF (scikit-sundae) on the compiled model
   (:mod:`uavland.model.kernels`): ``"cvode-dense"`` (dense LU of the analytic Jacobian) for
-  n < ``KRYLOV_MIN_N``, ``"cvode-krylov"`` (GMRES, per-pair block preconditioner) from there;
+  n < ``KRYLOV_MIN_N``, ``"cvode-krylov"`` (GMRES, per-pair block preconditioner) from there,
+  ``"cvode-blocks"`` (the Newton systems solved on those blocks alone) for threaded models;
   collision and boundary events are a CVODE root function (see :mod:`uavland.backends.cvode`);
 * ``"radau"``, ``"bdf"``, ``"lsoda"``: scipy's steppers (:mod:`uavland.backends.scipy_steppers`)
   with the dense analytic Jacobian (compiled when the law has a kernel, numpy otherwise);

@@ -73,8 +73,10 @@ def simulate(
     t_eval: times (s) at which to store the state; None stores every accepted step (for
         n <= AUTO_SAMPLING_MIN_N = 100 pairs; beyond, see ``max_points``).
     solver: "cvode" (default: SUNDIALS CVODE BDF on the compiled model, dense LU for small n,
-        GMRES with a per-pair block preconditioner for n >= integrate.KRYLOV_MIN_N),
-        "cvode-dense", "cvode-krylov", "radau", "bdf", "lsoda" (scipy.integrate),
+        GMRES with a per-pair block preconditioner for n >= integrate.KRYLOV_MIN_N, the
+        Newton systems solved on those blocks alone for threaded models: n >= 1000 with a
+        cut; ``backends.cvode.default_linear``), "cvode-dense", "cvode-krylov",
+        "cvode-blocks", "radau", "bdf", "lsoda" (scipy.integrate),
         "bdf-sparse" or "radau-jit" (scipy's Radau compiled whole with numba; small n, no
         interaction radius); always with an analytic Jacobian (see :mod:`uavland.integrate` and
         docs/performance.md). One rule, applied here and nowhere else: a law without a

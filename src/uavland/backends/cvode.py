@@ -104,7 +104,8 @@ JV_BLOCKS_TOL = 0.5
 
 
 class CvodeBackend(Backend):
-    """SUNDIALS CVODE BDF on the compiled model: dense LU for n < KRYLOV_MIN_N, else GMRES."""
+    """SUNDIALS CVODE BDF on the compiled model, the linear solver by :func:`default_linear`:
+    dense LU for n < KRYLOV_MIN_N, the per-pair blocks for threaded models, else GMRES."""
 
     name = "cvode"
     needs_kernels = True
@@ -112,9 +113,7 @@ class CvodeBackend(Backend):
 
     def run(self, problem: Problem) -> RunOutput:
         self.check(problem)
-        linear = self.linear
-        if linear is None:
-            linear = "dense" if problem.params.n < KRYLOV_MIN_N else "krylov"
+        linear = self.linear or default_linear(problem.model)
         save = problem.save
         out = integrate_cvode(
             problem.x0,
@@ -149,6 +148,14 @@ class CvodeKrylovBackend(CvodeBackend):
     linear = "krylov"
 
 
+@register_backend
+class CvodeBlocksBackend(CvodeBackend):
+    """CVODE with the Newton systems solved on the per-pair blocks alone (no GMRES)."""
+
+    name = "cvode-blocks"
+    linear = "blocks"
+
+
 def integrate_cvode(
     x0: np.ndarray,
     model: Kernels,
@@ -165,7 +172,11 @@ def integrate_cvode(
     jv: str | None = None,
     vector_threads: bool | None = None,
 ):
-    """Integrate with CVODE BDF (``linear``: "dense" or "krylov") on the compiled model.
+    """Integrate with CVODE BDF (``linear``: "dense", "krylov" or "blocks") on the compiled
+    model. "blocks": the Newton systems solved with the per-pair block Jacobian alone, by one
+    application of the block preconditioner (:class:`~uavland.backends.cvode_krylov.BlockSolve`;
+    the solution GMRES converges to with ``jv="blocks"``, at the same scaled tolerances),
+    always through the ctypes driver (ValueError without scikit-sundae's shared libraries).
 
     compiled: run the one-call path with CVODE calling compiled callbacks
     (:mod:`uavland.backends.cvode_jit`; the same steps and bits, no Python per step). None
@@ -175,7 +186,7 @@ def integrate_cvode(
     Jacobian the preconditioner is made of (no RHS call; run at :data:`JV_BLOCKS_TOL` times
     the tolerances), or "dq", difference quotients of the RHS (one RHS call each); None:
     :func:`default_jv` of the model.
-    vector_threads: a Krylov run stepped from Python (not the one-call path) drives CVODE
+    vector_threads: a Krylov or blocks run stepped from Python (not the one-call path) drives CVODE
     through ctypes (:mod:`uavland.backends.cvode_krylov`) with its vector operations on
     numba's threads (:mod:`uavland.model.kernels.nvector_ops`; the same solver, its sums
     formed in another order) where the SUNDIALS libraries are found. None (default): for a
@@ -200,20 +211,31 @@ def integrate_cvode(
         failure = "" if cr.flag >= 0 else cvode_jit.flag_message(cr.flag)
         run = _one_call_run(cr.t, cr.y, failure, cr.flag == cvode_jit.CV_ROOT_RETURN)
         return _output(run, model, cr.nfev, cr.njev, "cvode-dense")
-    jv = (default_jv(model) if jv is None else jv) if linear == "krylov" else None
-    if linear == "krylov" and jv not in ("blocks", "dq"):
-        raise ValueError(f"jv: 'blocks' or 'dq', got {jv!r}")
-    if linear not in ("dense", "krylov"):
-        raise ValueError(f"linear: 'dense' or 'krylov', got {linear!r}")
+    if linear not in ("dense", "krylov", "blocks"):
+        raise ValueError(f"linear: 'dense', 'krylov' or 'blocks', got {linear!r}")
+    if linear == "blocks":  # the Newton iteration of GMRES with jv="blocks", without GMRES
+        jv = "blocks"
+    elif linear == "krylov":
+        jv = default_jv(model) if jv is None else jv
+        if jv not in ("blocks", "dq"):
+            raise ValueError(f"jv: 'blocks' or 'dq', got {jv!r}")
+    else:
+        jv = None
     scale = TOL_SCALE * (JV_BLOCKS_TOL if jv == "blocks" else 1.0)
     calls = KrylovCalls(model, jv)  # the RHS and root function, and GMRES's calls
     save = SaveAt(t_eval=t_eval, max_points=max_points)
     if vector_threads is None:
         vector_threads = bool(model.threaded)
-    if linear == "krylov" and not one_call and vector_threads and cvode_jit.available():
+    ok = cvode_jit.available()
+    if linear == "blocks" and not ok:
+        raise ValueError("linear: 'blocks' needs the SUNDIALS libraries that scikit-sundae ships")
+    if linear == "blocks" or (linear == "krylov" and not one_call and vector_threads and ok):
         tolerances = (rtol * scale, atol * scale)
-        run = run_krylov(calls, x0, t_end, *tolerances, save, progress, krylov_dim, True)
-        return _output(run, model, calls.nfev, calls.njev, "cvode-krylov")
+        block = linear == "blocks"
+        run = run_krylov(
+            calls, x0, t_end, *tolerances, save, progress, krylov_dim, vector_threads, block
+        )
+        return _output(run, model, calls.nfev, calls.njev, f"cvode-{linear}")
 
     def rhs(_t, y, yp):
         calls.rhs(y, yp)
@@ -261,6 +283,16 @@ def integrate_cvode(
     else:
         run = _solve_step_by_step(solver, model, x0, t_end, save, progress)
     return _output(run, model, calls.nfev, calls.njev, f"cvode-{linear}")
+
+
+def default_linear(model: Kernels) -> str:
+    """The linear solver of the "cvode" backend: "dense" for n < KRYLOV_MIN_N; "blocks" for a
+    threaded model (n >= PARALLEL_MIN_N with a cut) where scikit-sundae's shared libraries
+    are found, whose GMRES converges in one iteration (measured on the 10,000-pair benchmark:
+    1.2-1.3x faster without it, docs/performance.md, "seventh session"); else "krylov"."""
+    if model.n < KRYLOV_MIN_N:
+        return "dense"
+    return "blocks" if model.threaded and cvode_jit.available() else "krylov"
 
 
 def default_jv(model: Kernels) -> str:

@@ -76,6 +76,7 @@ class _Sundials:
             libs[name] = ctypes.CDLL(str(path[0]))
         self.cvode_address = ctypes.cast(libs["cvode"].CVode, _c_void_p).value
         self.nvecserial = libs["nvecserial"]  # its operations' symbols (cvode_krylov)
+        self.sunlinsolspgmr = libs["sunlinsolspgmr"]  # and SPGMR's (cvode_krylov.BlockSolve)
         p, i, d = _c_void_p, _c_int, _c_double
         signatures = {
             "core": {
@@ -84,6 +85,7 @@ class _Sundials:
                 "SUNContext_ClearErrHandlers": (i, [p]),
                 "N_VGetArrayPointer": (p, [p]),
                 "N_VGetLength": (i, [p]),
+                "N_VScale": (None, [d, p, p]),
                 "N_VDestroy": (None, [p]),
                 "SUNMatDestroy": (None, [p]),
                 "SUNLinSolFree": (i, [p]),
@@ -115,6 +117,7 @@ class _Sundials:
                 "CVodeSetMaxOrd": (i, [p, i]),
                 "CVodeSetMaxNumSteps": (i, [p, _c_long]),
                 "CVodeSetStopTime": (i, [p, d]),
+                "CVodeGetCurrentGamma": (i, [p, p]),
                 "CVodeGetNumRhsEvals": (i, [p, p]),
                 "CVodeGetNumJacEvals": (i, [p, p]),
                 "CVodeGetReturnFlagName": (ctypes.c_char_p, [_c_long]),

@@ -37,6 +37,7 @@ __all__ = ["KrylovCalls", "run_krylov", "step_loop", "install_threaded_ops", "SU
 SUN_PREC_LEFT = 1  # SUNDIALS' preconditioning side (scikit-sundae's CVODEPrecond default)
 CV_ONE_STEP = 2  # CVode's itask: return after each internal step
 _OPS_SLOTS = 64  # function pointers of N_Vector_Ops searched (SUNDIALS 7.x has 57)
+_LS_SLOTS = 24  # and of SUNLinearSolver_Ops (16 in the SUNDIALS that scikit-sundae ships)
 
 _d, _i, _p = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
 _RHS = ctypes.CFUNCTYPE(_i, _d, _p, _p, _p)
@@ -44,6 +45,16 @@ _ROOT = ctypes.CFUNCTYPE(_i, _d, _p, ctypes.POINTER(_d), _p)
 _PSETUP = ctypes.CFUNCTYPE(_i, _d, _p, _p, _i, ctypes.POINTER(_i), _d, _p)
 _PSOLVE = ctypes.CFUNCTYPE(_i, _d, _p, _p, _p, _p, _d, _d, _i, _p)
 _JTIMES = ctypes.CFUNCTYPE(_i, _p, _p, _d, _p, _p, _p, _p)
+# a SUNLinearSolver's operations that BlockSolve replaces, and the CVLS calls it is handed
+_LS_SETPREC = ctypes.CFUNCTYPE(_i, _p, _p, _p, _p)  # (LS, P_data, pset, psolve)
+_LS_SETUP = ctypes.CFUNCTYPE(_i, _p, _p)  # (LS, A)
+_LS_SOLVE = ctypes.CFUNCTYPE(_i, _p, _p, _p, _p, _d)  # (LS, A, x, b, tol)
+_LS_ITERS = ctypes.CFUNCTYPE(_i, _p)
+_LS_RESNORM = ctypes.CFUNCTYPE(_d, _p)
+_PSET = ctypes.CFUNCTYPE(_i, _p)  # SUNPSetupFn(P_data)
+_PSOL = ctypes.CFUNCTYPE(_i, _p, _p, _p, _d, _i)  # SUNPSolveFn(P_data, r, z, tol, lr)
+SUNLS_PSOLVE_FAIL_UNREC = -808  # sundials_errors.h
+SUNLS_CONV_FAIL = 802  # a recoverable failure: CVODE retries the step
 
 
 class KrylovCalls:
@@ -61,6 +72,7 @@ class KrylovCalls:
         self._rhs, self._jac, self._gap = model.bound()
         self.nfev = self.njev = 0
         self.blocks = self.product = self.apply = None
+        self.gamma = 0.0  # the gamma of the preconditioner's last set-up
 
     def rhs(self, y: np.ndarray, yp: np.ndarray) -> None:
         self.nfev += 1
@@ -81,6 +93,7 @@ class KrylovCalls:
             self.njev += 1
         # (I - gamma J_ii)^-1 through the 6 x 6 Schur complement (exact; see kernels)
         self.apply = self.model.block_preconditioner(self.blocks, gamma)
+        self.gamma = gamma
         return new
 
     def psolve(self, r: np.ndarray, z: np.ndarray) -> None:
@@ -108,6 +121,85 @@ class _Views:
         return view
 
 
+class BlockSolve:
+    """CVODE's Newton systems (I - gamma J) x = b solved with the block-diagonal Jacobian
+    alone, by one application of the preconditioner: x = (I - gamma_p J_ii)^-1 b, scaled by
+    2 / (1 + gamma / gamma_p) when gamma has changed since the set-up (gamma_p), as CVODE
+    scales a direct solver's correction. This is the solution that GMRES converges to with
+    ``jv="blocks"`` (the same block Jacobian as the operator and the preconditioner), without
+    its Krylov vectors, J v products and second preconditioner solve.
+
+    Made of an SPGMR solver (Krylov dimension 1) whose ops table gets these functions in
+    place of its set-up, solve, preconditioner set-up, iteration count and residual norm:
+    the slots are found by the SPGMR functions' addresses, not by a struct layout. CVODE's
+    linear-solver interface still calls the preconditioner through its own functions, which
+    pass the Jacobian-reuse hint (jok) and gamma as they do for GMRES."""
+
+    _REPLACED = {
+        "SUNLinSolSetPreconditioner_SPGMR": ("_c_setprec", _LS_SETPREC),
+        "SUNLinSolSetup_SPGMR": ("_c_setup", _LS_SETUP),
+        "SUNLinSolSolve_SPGMR": ("_c_solve", _LS_SOLVE),
+        "SUNLinSolNumIters_SPGMR": ("_c_iters", _LS_ITERS),
+        "SUNLinSolResNorm_SPGMR": ("_c_resnorm", _LS_RESNORM),
+    }
+
+    def __init__(self, lib, LS, mem, calls: KrylovCalls) -> None:
+        from uavland.model.kernels.cvode_calls import read_pointer
+
+        self.lib, self.mem, self.calls = lib, mem, calls
+        self.pdata = self.pset = self.psol = None
+        self._gamma = ctypes.c_double()
+        self._c_setprec = _LS_SETPREC(self._setprec)
+        self._c_setup = _LS_SETUP(self._setup)
+        self._c_solve = _LS_SOLVE(self._solve)
+        self._c_iters = _LS_ITERS(lambda _ls: 0)
+        self._c_resnorm = _LS_RESNORM(lambda _ls: 0.0)
+        spgmr = lib.sunlinsolspgmr
+        ours = {
+            ctypes.cast(getattr(spgmr, name), _p).value: ctypes.cast(getattr(self, attr), _p).value
+            for name, (attr, _kind) in self._REPLACED.items()
+        }
+        # the ops table: the field of LS (after its content) whose first slot is gettype
+        gettype = ctypes.cast(spgmr.SUNLinSolGetType_SPGMR, _p).value
+        tables = [read_pointer(LS, 8 * k) for k in (1, 2)]
+        tables = [t for t in tables if t and read_pointer(t, 0) == gettype]
+        if not tables:
+            raise OSError("SUNLinearSolver layout not recognised: its ops table")
+        slots = (_p * _LS_SLOTS).from_address(tables[0])
+        free = ctypes.cast(spgmr.SUNLinSolFree_SPGMR, _p).value  # the table's last slot
+        found = [k for k in range(_LS_SLOTS) if slots[k] == free]
+        if not found:
+            raise OSError("SUNLinearSolver ops table: its last operation not found")
+        replaced = 0
+        for k in range(found[0]):
+            if slots[k] in ours:
+                slots[k] = ours[slots[k]]
+                replaced += 1
+        if replaced != len(ours):
+            raise OSError(f"SUNLinearSolver ops table: found {replaced} of {len(ours)}")
+
+    def _setprec(self, _ls, pdata, pset, psol) -> int:
+        self.pdata = pdata
+        self.pset = _PSET(pset) if pset else None
+        self.psol = _PSOL(psol) if psol else None
+        return 0
+
+    def _setup(self, _ls, _A) -> int:
+        return self.pset(self.pdata)
+
+    def _solve(self, _ls, _A, x, b, tol) -> int:
+        flag = self.psol(self.pdata, b, x, tol, SUN_PREC_LEFT)
+        if flag < 0:
+            return SUNLS_PSOLVE_FAIL_UNREC
+        if flag > 0:
+            return SUNLS_CONV_FAIL
+        self.lib.CVodeGetCurrentGamma(self.mem, ctypes.byref(self._gamma))
+        ratio = self._gamma.value / self.calls.gamma
+        if ratio != 1.0:  # as cvLsSolve scales a direct solver's x: N_VScale (threaded or not)
+            self.lib.N_VScale(2.0 / (1.0 + ratio), x, x)
+        return 0
+
+
 def _guarded(fn, raised: list):
     """fn as a C callback body: an exception is kept in raised and CVODE told -1 (an
     unrecoverable failure, so it returns at once); run_krylov raises it again."""
@@ -133,6 +225,7 @@ def run_krylov(
     progress: Callable[[float], None] | None = None,
     krylov_dim: int = 12,
     threaded_ops: bool = True,
+    block_solve: bool = False,
 ) -> dict:
     """CVODE BDF with SPGMR from x0 (m,) to t_end, stepped from Python: the run dict of
     ``cvode._solve_step_by_step`` (samples as ``save``, a
@@ -179,12 +272,14 @@ def run_krylov(
         mem.value = lib.CVodeCreate(cvode_jit.CV_BDF, ctx)
         check(lib.CVodeInit(mem, c_rhs, 0.0, yy), "CVodeInit")
         check(lib.CVodeSStolerances(mem, rtol, atol), "CVodeSStolerances")
-        LS = lib.SUNLinSol_SPGMR(yy, SUN_PREC_LEFT, krylov_dim, ctx)
+        LS = lib.SUNLinSol_SPGMR(yy, SUN_PREC_LEFT, 1 if block_solve else krylov_dim, ctx)
         if not LS:
             raise MemoryError("SUNLinSol_SPGMR returned NULL")
+        if block_solve:
+            block = BlockSolve(lib, LS, mem, calls)  # noqa: F841 (alive while CVODE runs)
         check(lib.CVodeSetLinearSolver(mem, LS, None), "CVodeSetLinearSolver")
         check(lib.CVodeSetPreconditioner(mem, c_psetup, c_psolve), "CVodeSetPreconditioner")
-        if c_jtimes is not None:
+        if c_jtimes is not None and not block_solve:
             check(lib.CVodeSetJacTimes(mem, None, c_jtimes), "CVodeSetJacTimes")
         cvode_jit.scikit_sundae_settings(lib, mem, c_root, t_end)
         views = (y_view, dky, dky_view)
