@@ -120,3 +120,25 @@ def test_an_unknown_linear_solver_is_refused(threaded_model):
     sc, model = threaded_model
     with pytest.raises(ValueError, match="linear: 'dense', 'krylov' or 'blocks'"):
         integrate_cvode(sc.initial_state(), model, 1.0, linear="lu")
+
+
+def test_a_solver_that_is_not_spgmr_is_refused(threaded_model):
+    """BlockSolve finds its slots by SPGMR's function addresses: a dense solver's table has
+    none of them, and is refused before anything is written into it."""
+    import ctypes
+
+    lib = cvode_jit._sundials()
+    ctx = ctypes.c_void_p()
+    lib.check(lib.SUNContext_Create(0, ctypes.byref(ctx)), "SUNContext_Create")
+    y = lib.N_VNew_Serial(4, ctx)
+    A = lib.SUNDenseMatrix(4, 4, ctx)
+    LS = lib.SUNLinSol_Dense(y, A, ctx)
+    try:
+        calls = cvode_krylov.KrylovCalls(threaded_model[1], "blocks")
+        with pytest.raises(OSError, match="SUNLinearSolver layout not recognised"):
+            cvode_krylov.BlockSolve(lib, LS, None, calls)
+    finally:
+        lib.SUNLinSolFree(LS)
+        lib.SUNMatDestroy(A)
+        lib.N_VDestroy(y)
+        lib.SUNContext_Free(ctypes.byref(ctx))

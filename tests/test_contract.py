@@ -22,6 +22,7 @@ def test_registry_holds_every_documented_back_end():
         "cvode",
         "cvode-dense",
         "cvode-krylov",
+        "cvode-blocks",
         "radau",
         "radau-jit",
         "bdf",

@@ -1,6 +1,6 @@
 """SUNDIALS CVODE (variable-order BDF, through scikit-sundae) with the compiled model.
 
-Two linear-solver set-ups for the Newton iteration of each implicit step:
+Three linear-solver set-ups for the Newton iteration of each implicit step:
 
 * ``"cvode-dense"``: dense direct solve with the analytic closed-loop Jacobian from
   :mod:`uavland.model.kernels` (the fastest choice for small n);
@@ -13,7 +13,14 @@ Two linear-solver set-ups for the Newton iteration of each implicit step:
   be O(n^3). GMRES's Jacobian-vector products (``jv``) are difference quotients of the
   compiled RHS (Jacobian-free; the default without an interaction radius) or, with one, the
   block Jacobian itself, which needs no RHS call but makes the Newton iteration inexact, so
-  that run takes tighter tolerances (:data:`JV_BLOCKS_TOL`).
+  that run takes tighter tolerances (:data:`JV_BLOCKS_TOL`);
+* ``"cvode-blocks"``: the same inexact Newton iteration as GMRES with the block Jacobian, its
+  systems solved directly: one application of the block preconditioner, scaled for a changed
+  gamma as CVODE scales a direct solver's correction
+  (:class:`~uavland.backends.cvode_krylov.BlockSolve`). GMRES needs one iteration there (its
+  operator and preconditioner are the same blocks), so this drops only its J v product,
+  second preconditioner solve and Krylov vectors. The default for threaded models
+  (:func:`default_linear`).
 
 Collision and boundary events: one CVODE root function, min(smallest surface gap, 1 m)
 (:meth:`~uavland.model.kernels.Kernels.event_gap`; continuous, zero exactly at a contact).

@@ -18,8 +18,12 @@ bits (but for a linear sum with a = +-b: see there), the norms and dot products 
 rounding level (another order of the sums), so the steps differ from scikit-sundae's there.
 Without it the run is scikit-sundae's step by step (the same steps and bits; tested).
 
+With ``block_solve`` the SPGMR solver's operations are replaced by :class:`BlockSolve`'s:
+each Newton system is solved by one preconditioner application, without GMRES.
+
 Used by ``integrate_cvode`` for a threaded model's Krylov run stepped from Python
-(``vector_threads``) when :func:`uavland.backends.cvode_jit.available`.
+(``vector_threads``) and for every ``linear="blocks"`` run, when
+:func:`uavland.backends.cvode_jit.available`.
 """
 
 from __future__ import annotations
@@ -32,7 +36,14 @@ import numpy as np
 from uavland.backends import cvode_jit
 from uavland.backends._record import Recorder
 
-__all__ = ["KrylovCalls", "run_krylov", "step_loop", "install_threaded_ops", "SUN_PREC_LEFT"]
+__all__ = [
+    "BlockSolve",
+    "KrylovCalls",
+    "run_krylov",
+    "step_loop",
+    "install_threaded_ops",
+    "SUN_PREC_LEFT",
+]
 
 SUN_PREC_LEFT = 1  # SUNDIALS' preconditioning side (scikit-sundae's CVODEPrecond default)
 CV_ONE_STEP = 2  # CVode's itask: return after each internal step
@@ -230,7 +241,8 @@ def run_krylov(
     """CVODE BDF with SPGMR from x0 (m,) to t_end, stepped from Python: the run dict of
     ``cvode._solve_step_by_step`` (samples as ``save``, a
     :class:`~uavland.backends.base.SaveAt`, asks). rtol, atol: as CVODE takes them (already
-    scaled). threaded_ops: the vector operations on numba's threads (see the module docstring)."""
+    scaled). threaded_ops: the vector operations on numba's threads (see the module docstring);
+    block_solve: the Newton systems solved by :class:`BlockSolve` instead of GMRES."""
     lib = cvode_jit._sundials()
     check = lib.check
     m = x0.size
