@@ -136,9 +136,26 @@ def test_a_solver_that_is_not_spgmr_is_refused(threaded_model):
     try:
         calls = cvode_krylov.KrylovCalls(threaded_model[1], "blocks")
         with pytest.raises(OSError, match="SUNLinearSolver layout not recognised"):
-            cvode_krylov.BlockSolve(lib, LS, None, calls)
+            cvode_krylov.BlockSolve(lib, LS, None, calls, [])
     finally:
         lib.SUNLinSolFree(LS)
         lib.SUNMatDestroy(A)
         lib.N_VDestroy(y)
         lib.SUNContext_Free(ctypes.byref(ctx))
+
+
+@pytest.mark.parametrize("where", ["psetup", "psolve"])
+def test_an_error_in_the_preconditioner_is_raised_not_swallowed(threaded_model, monkeypatch, where):
+    sc, model = threaded_model
+    original = getattr(cvode_krylov.KrylovCalls, where)
+    seen = []
+
+    def failing(self, *args):
+        seen.append(1)
+        if len(seen) == 3:
+            raise RuntimeError(f"{where} failed here")
+        return original(self, *args)
+
+    monkeypatch.setattr(cvode_krylov.KrylovCalls, where, failing)
+    with pytest.raises(RuntimeError, match=f"{where} failed here"):
+        integrate_cvode(sc.initial_state(), model, T_END, linear="blocks", max_points=10)

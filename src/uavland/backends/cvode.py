@@ -193,8 +193,8 @@ def integrate_cvode(
     Jacobian the preconditioner is made of (no RHS call; run at :data:`JV_BLOCKS_TOL` times
     the tolerances), or "dq", difference quotients of the RHS (one RHS call each); None:
     :func:`default_jv` of the model.
-    vector_threads: a Krylov or blocks run stepped from Python (not the one-call path) drives CVODE
-    through ctypes (:mod:`uavland.backends.cvode_krylov`) with its vector operations on
+    vector_threads: a Krylov or blocks run stepped from Python (not the one-call path) drives
+    CVODE through ctypes (:mod:`uavland.backends.cvode_krylov`) with its vector operations on
     numba's threads (:mod:`uavland.model.kernels.nvector_ops`; the same solver, its sums
     formed in another order) where the SUNDIALS libraries are found. None (default): for a
     threaded model (``model.threaded``: n >= PARALLEL_MIN_N with a cut); False: scikit-sundae
@@ -295,8 +295,8 @@ def integrate_cvode(
 def default_linear(model: Kernels) -> str:
     """The linear solver of the "cvode" backend: "dense" for n < KRYLOV_MIN_N; "blocks" for a
     threaded model (n >= PARALLEL_MIN_N with a cut) where scikit-sundae's shared libraries
-    are found, whose GMRES converges in one iteration (measured on the 10,000-pair benchmark:
-    1.2-1.3x faster without it, docs/performance.md, "seventh session"); else "krylov"."""
+    are found, whose GMRES converges in one iteration (the 10,000-pair benchmark: 1.1-1.3x
+    faster without it, side by side; docs/performance.md, "seventh session"); else "krylov"."""
     if model.n < KRYLOV_MIN_N:
         return "dense"
     return "blocks" if model.threaded and cvode_jit.available() else "krylov"

@@ -146,29 +146,30 @@ class BlockSolve:
     linear-solver interface still calls the preconditioner through its own functions, which
     pass the Jacobian-reuse hint (jok) and gamma as they do for GMRES."""
 
+    # SPGMR's function -> the C callback (an attribute made in __init__) that replaces it
     _REPLACED = {
-        "SUNLinSolSetPreconditioner_SPGMR": ("_c_setprec", _LS_SETPREC),
-        "SUNLinSolSetup_SPGMR": ("_c_setup", _LS_SETUP),
-        "SUNLinSolSolve_SPGMR": ("_c_solve", _LS_SOLVE),
-        "SUNLinSolNumIters_SPGMR": ("_c_iters", _LS_ITERS),
-        "SUNLinSolResNorm_SPGMR": ("_c_resnorm", _LS_RESNORM),
+        "SUNLinSolSetPreconditioner_SPGMR": "_c_setprec",
+        "SUNLinSolSetup_SPGMR": "_c_setup",
+        "SUNLinSolSolve_SPGMR": "_c_solve",
+        "SUNLinSolNumIters_SPGMR": "_c_iters",
+        "SUNLinSolResNorm_SPGMR": "_c_resnorm",
     }
 
-    def __init__(self, lib, LS, mem, calls: KrylovCalls) -> None:
+    def __init__(self, lib, LS, mem, calls: KrylovCalls, raised: list) -> None:
         from uavland.model.kernels.cvode_calls import read_pointer
 
-        self.lib, self.mem, self.calls = lib, mem, calls
+        self.lib, self.mem, self.calls, self.raised = lib, mem, calls, raised
         self.pdata = self.pset = self.psol = None
         self._gamma = ctypes.c_double()
         self._c_setprec = _LS_SETPREC(self._setprec)
-        self._c_setup = _LS_SETUP(self._setup)
-        self._c_solve = _LS_SOLVE(self._solve)
+        self._c_setup = _LS_SETUP(self._kept(self._setup, -1))
+        self._c_solve = _LS_SOLVE(self._kept(self._solve, SUNLS_PSOLVE_FAIL_UNREC))
         self._c_iters = _LS_ITERS(lambda _ls: 0)
         self._c_resnorm = _LS_RESNORM(lambda _ls: 0.0)
         spgmr = lib.sunlinsolspgmr
         ours = {
             ctypes.cast(getattr(spgmr, name), _p).value: ctypes.cast(getattr(self, attr), _p).value
-            for name, (attr, _kind) in self._REPLACED.items()
+            for name, attr in self._REPLACED.items()
         }
         # the ops table: the field of LS (after its content) whose first slot is gettype
         gettype = ctypes.cast(spgmr.SUNLinSolGetType_SPGMR, _p).value
@@ -188,6 +189,19 @@ class BlockSolve:
                 replaced += 1
         if replaced != len(ours):
             raise OSError(f"SUNLinearSolver ops table: found {replaced} of {len(ours)}")
+
+    def _kept(self, fn, failed: int):
+        """fn as a C callback body: an exception is kept in ``raised`` (run_krylov raises it
+        again) and CVODE told ``failed``, an unrecoverable failure."""
+
+        def call(*args):
+            try:
+                return fn(*args)
+            except BaseException as exc:  # noqa: BLE001 (KeyboardInterrupt too: raised again)
+                self.raised.append(exc)
+                return failed
+
+        return call
 
     def _setprec(self, _ls, pdata, pset, psol) -> int:
         self.pdata = pdata
@@ -288,7 +302,7 @@ def run_krylov(
         if not LS:
             raise MemoryError("SUNLinSol_SPGMR returned NULL")
         if block_solve:
-            block = BlockSolve(lib, LS, mem, calls)  # noqa: F841 (alive while CVODE runs)
+            block = BlockSolve(lib, LS, mem, calls, raised)  # noqa: F841 (alive while CVODE runs)
         check(lib.CVodeSetLinearSolver(mem, LS, None), "CVodeSetLinearSolver")
         check(lib.CVodeSetPreconditioner(mem, c_psetup, c_psolve), "CVodeSetPreconditioner")
         if c_jtimes is not None and not block_solve:
