@@ -158,12 +158,12 @@ class BlockSolve:
     def __init__(self, lib, LS, mem, calls: KrylovCalls, raised: list) -> None:
         from uavland.model.kernels.cvode_calls import read_pointer
 
-        self.lib, self.mem, self.calls, self.raised = lib, mem, calls, raised
+        self.lib, self.mem, self.calls = lib, mem, calls
         self.pdata = self.pset = self.psol = None
         self._gamma = ctypes.c_double()
         self._c_setprec = _LS_SETPREC(self._setprec)
-        self._c_setup = _LS_SETUP(self._kept(self._setup, -1))
-        self._c_solve = _LS_SOLVE(self._kept(self._solve, SUNLS_PSOLVE_FAIL_UNREC))
+        self._c_setup = _LS_SETUP(_guarded(self._setup, raised))
+        self._c_solve = _LS_SOLVE(_guarded(self._solve, raised, SUNLS_PSOLVE_FAIL_UNREC))
         self._c_iters = _LS_ITERS(lambda _ls: 0)
         self._c_resnorm = _LS_RESNORM(lambda _ls: 0.0)
         spgmr = lib.sunlinsolspgmr
@@ -177,31 +177,8 @@ class BlockSolve:
         tables = [t for t in tables if t and read_pointer(t, 0) == gettype]
         if not tables:
             raise OSError("SUNLinearSolver layout not recognised: its ops table")
-        slots = (_p * _LS_SLOTS).from_address(tables[0])
         free = ctypes.cast(spgmr.SUNLinSolFree_SPGMR, _p).value  # the table's last slot
-        found = [k for k in range(_LS_SLOTS) if slots[k] == free]
-        if not found:
-            raise OSError("SUNLinearSolver ops table: its last operation not found")
-        replaced = 0
-        for k in range(found[0]):
-            if slots[k] in ours:
-                slots[k] = ours[slots[k]]
-                replaced += 1
-        if replaced != len(ours):
-            raise OSError(f"SUNLinearSolver ops table: found {replaced} of {len(ours)}")
-
-    def _kept(self, fn, failed: int):
-        """fn as a C callback body: an exception is kept in ``raised`` (run_krylov raises it
-        again) and CVODE told ``failed``, an unrecoverable failure."""
-
-        def call(*args):
-            try:
-                return fn(*args)
-            except BaseException as exc:  # noqa: BLE001 (KeyboardInterrupt too: raised again)
-                self.raised.append(exc)
-                return failed
-
-        return call
+        _replace_slots(tables[0], _LS_SLOTS, free, ours, "SUNLinearSolver")
 
     def _setprec(self, _ls, pdata, pset, psol) -> int:
         self.pdata = pdata
@@ -225,19 +202,39 @@ class BlockSolve:
         return 0
 
 
-def _guarded(fn, raised: list):
-    """fn as a C callback body: an exception is kept in raised and CVODE told -1 (an
-    unrecoverable failure, so it returns at once); run_krylov raises it again."""
+def _guarded(fn, raised: list, failed: int = -1):
+    """fn as a C callback body: its flag (None for 0), or, if it raises, the exception kept in
+    raised and CVODE told ``failed`` (an unrecoverable failure, so it returns at once);
+    run_krylov raises it again."""
 
     def call(*args):
         try:
-            fn(*args)
-            return 0
+            return fn(*args) or 0
         except BaseException as exc:  # noqa: BLE001 (KeyboardInterrupt too: raised again)
             raised.append(exc)
-            return -1
+            return failed
 
     return call
+
+
+def _replace_slots(table: int, size: int, last: int, replacements: dict, what: str) -> int:
+    """In the ops table at address ``table`` (at most ``size`` function pointers, ending with
+    the one whose address is ``last``), every slot holding a key of ``replacements`` (function
+    addresses) gets its value; returns how many functions were replaced, and raises OSError
+    unless all of them were found (a function may fill more than one slot)."""
+    slots = (_p * size).from_address(table)
+    found = [k for k in range(size) if slots[k] == last]
+    if not found:
+        raise OSError(f"{what} ops table: its last operation not found")
+    replaced = set()
+    for k in range(found[0]):
+        address = replacements.get(slots[k])
+        if address is not None:
+            replaced.add(slots[k])
+            slots[k] = address
+    if len(replaced) != len(replacements):
+        raise OSError(f"{what} ops table: found {len(replaced)} of {len(replacements)} operations")
+    return len(replaced)
 
 
 def run_krylov(
@@ -342,19 +339,8 @@ def install_threaded_ops(lib, nv, m: int) -> int:
         for name, fn in nvector_ops.OPS.items()
     }
     last = ctypes.cast(lib.nvecserial.N_VPrintFile_Serial, _p).value  # the table's last slot
-    slots = (_p * _OPS_SLOTS).from_address(table_address)
-    found = [k for k in range(_OPS_SLOTS) if slots[k] == last]
-    if not found:
-        raise OSError("N_Vector ops table: its last operation not found")
-    replaced = set()
-    for k in range(found[0]):  # the local reductions hold some serial functions a second time
-        address = serial.get(slots[k])
-        if address is not None:
-            replaced.add(slots[k])
-            slots[k] = address
-    if len(replaced) != len(serial):
-        raise OSError(f"N_Vector ops table: found {len(replaced)} of {len(serial)} operations")
-    return len(replaced)
+    # (the local reductions hold some serial functions a second time: both slots replaced)
+    return _replace_slots(table_address, _OPS_SLOTS, last, serial, "N_Vector")
 
 
 def step_loop(x0, t_end: float, save, progress, advance, interpolate) -> dict:
