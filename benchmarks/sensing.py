@@ -214,13 +214,28 @@ def _nees_trial(job) -> dict:
         sensing["filter"].update(model=model, process_noise=q)
         traces = platform_estimates(r.scenario.with_updates(sensing=sensing), r.t, r.y)
         dof = 9 if model == "ca" else 6
-        sweep[f"{model} {q:g}"] = [
+        sweep[f"{model} {_q_text(q)}"] = [
             float(np.nanmean(np.where(e.tracking, e.nees, np.nan))) / dof for e in traces
         ]
     return {"seed": seed, "phases": phases, "sweep": sweep}
 
 
-SWEEP = (("ca", 1e-4), ("ca", 3e-4), ("ca", 1e-3), ("ca", 1e-2), ("cv", 3e-3), ("cv", 1e-1))
+def _q_text(q) -> str:
+    return " / ".join(f"{v:g}" for v in q) if isinstance(q, tuple) else f"{q:g}"
+
+
+# q per pair (a tuple) as well as one for both
+SWEEP = (
+    ("ca", 1e-4),
+    ("ca", 3e-4),
+    ("ca", 1e-3),
+    ("ca", 1e-2),
+    ("cv", 3e-3),
+    ("cv", 1e-1),
+    ("ca", (1e-4, 1e-3)),
+    ("ca", (1.5e-4, 1e-3)),
+    ("ca", (2e-4, 1e-3)),
+)
 
 
 def nees(trials: int, sweep_trials: int, workers: int) -> dict:
@@ -248,7 +263,7 @@ def nees(trials: int, sweep_trials: int, workers: int) -> dict:
     out["sweep_band_per_dof_ca"] = list(band)
     print(f"filter re-run, {sweep_trials} trials, whole-run NEES per dof: pair 0 / pair 1")
     for k, v in out["sweep"].items():
-        print(f"  {k:10s} {v[0]:.2f} / {v[1]:.2f}")
+        print(f"  {k:18s} {v[0]:.2f} / {v[1]:.2f}")
     return out
 
 

@@ -9,7 +9,10 @@
 #   uavland robustness examples/paper-realizable-sensing.yaml --trials 200 --seed 1 --out study
 #
 # The sensing seed is the trial's disturbance seed (sensing.seed: null), so every trial of a
-# study draws its own fixes. docs/practice.md, "Sensing and estimation".
+# study draws its own fixes. The filter's process noise is one per pair: pair 0's platform
+# manoeuvres less than pair 1's (horizontal acceleration RMS 0.10 against 0.16 m/s^2 before
+# touchdown), and one q for both leaves pair 0's filter conservative (its NEES below the
+# chi-square band). docs/practice.md, "Sensing and estimation".
 name: paper-realizable-sensing
 workspace: [210, 150, 120]
 pairs:
@@ -147,7 +150,7 @@ sensing:
     correlation_time: 0
   filter:
     model: ca
-    process_noise: 0.001
+    process_noise: [0.00015, 0.001]
     gate: 0.999
     lost_timeout: 1
     ignore_latency: false

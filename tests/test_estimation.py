@@ -497,6 +497,41 @@ def test_online_loop_equals_offline_and_ignores_chunking():
     assert np.all(np.isfinite(online[:, E.E_NEES]))
 
 
+# ------------------------------------------------------ 8. one process noise per filter
+
+
+def test_each_filter_runs_with_its_own_process_noise():
+    # filter i of a bank given (q0, q1) equals a one-filter bank given q_i, bit for bit, and
+    # the two differ (q reaches the prediction)
+    spec = S.SensingSpec(
+        fix=S.FixSource(rate=10, latency=0.1, jitter=0.08, noise=0.05, half_angle=85),
+        seed=29,
+    )
+    T = 300
+    t = np.arange(T) * H
+    rec, _ = _records(spec, t[-1])
+    x0 = np.array([0.5, -0.5, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    qs = (0.3, 0.003)
+    bank = E.PlatformFilters(E.FilterSpec(model="ca", process_noise=qs), 2, H, spec)
+    outs = []
+    for i, q in enumerate(qs):
+        bank.reset(i, x0[:3], x0[3:6], x0[6:9])
+        got = E.estimate_offline(bank, rec, t, i=i)
+        one = _filters(E.FilterSpec(model="ca", process_noise=q), spec, x0)
+        ref = E.estimate_offline(one, rec, t)
+        assert got.est.tobytes() == ref.est.tobytes()
+        assert got.cov.tobytes() == ref.cov.tobytes()
+        outs.append(got)
+    assert np.abs(outs[0].cov[-1] - outs[1].cov[-1]).max() > 1e-6
+
+
+def test_a_process_noise_list_needs_one_value_per_filter():
+    with pytest.raises(E.EstimationError, match=r"^estimation\.process_noise: needs 2 values"):
+        E.PlatformFilters(
+            E.FilterSpec(process_noise=(0.1, 0.2, 0.3)), 2, H, S.SensingSpec(fix=S.FixSource())
+        )
+
+
 # ---------------------------------------------------------------------------- validation
 
 
@@ -505,6 +540,8 @@ def test_online_loop_equals_offline_and_ignores_chunking():
     [
         ({"model": "ekf"}, "estimation.model: must be 'cv' or 'ca'"),
         ({"process_noise": 0.0}, "estimation.process_noise: must be > 0"),
+        ({"process_noise": (0.1, -1.0)}, "estimation.process_noise: every value must be > 0"),
+        ({"process_noise": ()}, "estimation.process_noise: every value must be > 0"),
         ({"gate": 0.0}, "estimation.gate: must be in (0, 1]"),
         ({"gate": 1.5}, "estimation.gate: must be in (0, 1]"),
         ({"lost_timeout": 0.0}, "estimation.lost_timeout: must be > 0"),

@@ -91,13 +91,14 @@ def test_uavland_run_records_every_sample_of_a_sensing_run(tmp_path):
 def test_the_platform_filters_nees_follows_the_platforms_manoeuvres(sensed):
     """What the white-jerk (ca) filter's consistency is on this study, pair by pair and phase
     by phase, against the chi-square 95 % band of the trial-averaged NEES: before touchdown
-    pair 0's platform drives almost straight (its acceleration rarely above 0.1 m/s^2) and the
-    filter is conservative (below the band); pair 1's platform turns and brakes (accelerations
-    of several 0.1 m/s^2, faster changes than the white jerk of q = 0.001 m^2/s^5 allows) and
-    the filter is overconfident (above the band); once landed (the deck nearly still) both are
-    conservative, the velocity and acceleration's share of P being the process noise that the
-    still deck does not have. The whole-run average (tests/test_sensing_loop.py) mixes these.
-    docs/practice.md, "Sensing and estimation", gives the numbers."""
+    pair 0's platform manoeuvres little and its filter (q = 1.5e-4 m^2/s^5) is inside the band;
+    pair 1's platform turns and brakes (faster changes than the white jerk of its q = 0.001
+    allows) and its filter is overconfident (above the band); once landed (the deck nearly
+    still) pair 1's is conservative, the velocity and acceleration's share of P being the
+    process noise that the still deck does not have, and pair 0's (its q 6.7 times smaller)
+    stays inside the band. The whole-run average
+    (tests/test_sensing_loop.py) mixes these. docs/practice.md, "Sensing and estimation",
+    gives the numbers."""
     trials, dim = 4, 9
     approach, landed = [], []
     for seed in range(trials):
@@ -112,6 +113,6 @@ def test_the_platform_filters_nees_follows_the_platforms_manoeuvres(sensed):
         landed.append(b)
     lo, hi = chi2.ppf([0.025, 0.975], dim * trials) / trials
     approach, landed = np.mean(approach, axis=0), np.mean(landed, axis=0)
-    assert approach[0] < lo, (approach, lo, hi)
+    assert lo <= approach[0] <= hi, (approach, lo, hi)
     assert approach[1] > hi, (approach, lo, hi)
-    assert np.all(landed < lo), (landed, lo, hi)
+    assert lo <= landed[0] <= hi and landed[1] < lo, (landed, lo, hi)

@@ -56,13 +56,13 @@ def test_the_estimate_is_not_the_truth_but_close_to_it(sensed):
     assert 1e-4 < gap < 5.0
 
 
-def test_the_platform_filters_whole_run_nees_is_not_above_its_band(sensed):
+def test_the_platform_filters_whole_run_nees_is_inside_its_band(sensed):
     """NEES against its chi-square 95 % band over trials: each trial's time-averaged NEES over
-    the whole run, averaged over 12 trials, does not lie above the band for either pair, and
-    pair 1's lies inside it. Pair 0's platform manoeuvres less than the filter's white jerk
-    allows, so its filter is conservative (below the band). The whole-run value mixes phases:
-    during the approach pair 1's filter is overconfident (tests/test_sensing_estimates.py);
-    docs/practice.md, "Sensing and estimation", gives the numbers."""
+    the whole run, averaged over 12 trials, lies inside the band for both pairs (each pair's
+    filter with its own q: with pair 1's q pair 0's filter is conservative, below the band).
+    The whole-run value mixes phases: during the approach pair 1's filter is overconfident
+    (tests/test_sensing_estimates.py); docs/practice.md, "Sensing and estimation", gives the
+    numbers."""
     trials, dim = 12, 9  # the constant-acceleration model
     means = np.array(
         [
@@ -71,8 +71,7 @@ def test_the_platform_filters_whole_run_nees_is_not_above_its_band(sensed):
         ]
     ).mean(axis=0)
     lo, hi = chi2.ppf([0.025, 0.975], dim * trials) / trials
-    assert np.all(means <= hi), (means, lo, hi)
-    assert lo <= means[1] <= hi, (means, lo, hi)
+    assert np.all((lo <= means) & (means <= hi)), (means, lo, hi)
 
 
 def test_a_platform_out_of_view_gives_no_fix_and_no_descent():
@@ -115,6 +114,11 @@ def test_a_fix_stream_that_stops_stops_the_descent():
         ({"fix": {"half_angle": 95}}, "sensing.fix.half_angle: input should be less than 90"),
         ({"fix": {"half_angle": 0}}, "sensing.fix.half_angle: must be greater than 0, got 0"),
         ({"fix": {"dropout": 1.0}}, "sensing.fix.dropout: input should be less than 1"),
+        (
+            {"filter": {"process_noise": [0.001, 0.001, 0.001]}},
+            "sensing.filter.process_noise: one value per pair: 3 given for 2 pairs",
+        ),
+        ({"filter": {"process_noise": [0.001, 0]}}, "sensing.filter.process_noise"),
     ],
 )
 def test_bad_sensing_input_is_one_line_exit_2(tmp_path, change, message):

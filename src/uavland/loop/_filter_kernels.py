@@ -34,7 +34,6 @@ LOST = 2
 
 # Packed filter parameters (float64 vector).
 F_ORDER = 0  # 2: cv, 3: ca
-F_Q = 1
 F_GATE3 = 2  # NIS thresholds for 3- and 6-dimensional records (inf: no gate)
 F_GATE6 = 3
 F_TIMEOUT = 4
@@ -59,7 +58,8 @@ TOO_LATE = 8
 OVERFLOW = 9
 RERUNS = 10  # window entries fused again because an older record arrived after them
 HEAD = 11  # physical index of the oldest window entry (the window is a ring)
-FS_SIZE = 12
+Q_FILTER = 12  # this filter's process noise q
+FS_SIZE = 13
 
 # Slots of the state arrays fv (SLOTS + W, 9) and fm (SLOTS + W, 9, 9): the current estimate,
 # the anchor, scratch, the own position (sense_and_estimate), then the posterior after each
@@ -194,13 +194,13 @@ def _solve(fm, i, l_slot, n, fv, b_slot, out_slot):
 
 
 @jit
-def _fuse(win, i, row, fv, fm, slot, t, tacc, fp):
+def _fuse(win, i, row, fv, fm, slot, t, tacc, fp, q):
     """Fuse window record win[i, row] into state slot (known at t): predict to its capture
-    time, gate, update. Returns (new last-accepted time, decision)."""
+    time with process noise q, gate, update. Returns (new last-accepted time, decision)."""
     d = int(fp[F_ORDER])
     ds = 3 * d
     t_c = win[i, row, T_CAPTURE]
-    _predict(fv, fm, i, slot, t_c - t, fp[F_Q], d)
+    _predict(fv, fm, i, slot, t_c - t, q, d)
     fix = int(win[i, row, SOURCE]) == SOURCE_FIX
     r0 = F_R_FIX if fix else F_R_LINK
     m = 3 if fix or fp[F_LINK_VEL] == 0.0 else 6
@@ -272,7 +272,7 @@ def _refuse(i, w, fp, fv, fm, win, fs):
         pp = (head + w - 1) % W
         _copy_state(fv, fm, i, SLOTS + ph, SLOTS + pp, ds)
         t, tacc = win[i, pp, T_CAPTURE], win[i, pp, W_TACC]
-    tacc, dec = _fuse(win, i, ph, fv, fm, SLOTS + ph, t, tacc, fp)
+    tacc, dec = _fuse(win, i, ph, fv, fm, SLOTS + ph, t, tacc, fp, fs[i, Q_FILTER])
     win[i, ph, W_TACC] = tacc
     win[i, ph, W_DECISION] = dec
 
@@ -372,7 +372,7 @@ def filter_step(i, t_k, own_est, meas, n_meas, fp, fv, fm, win, fs, truth, est, 
         t, tacc = win[i, last, T_CAPTURE], win[i, last, W_TACC]
     else:
         t, tacc = fs[i, T_NOW], fs[i, T_ACC_NOW]
-    _predict(fv, fm, i, X, t_k - t, fp[F_Q], d)
+    _predict(fv, fm, i, X, t_k - t, fs[i, Q_FILTER], d)
     fs[i, T_NOW] = t_k
     fs[i, T_ACC_NOW] = tacc
     limit = t_k - fp[F_HORIZON]

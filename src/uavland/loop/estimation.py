@@ -74,7 +74,6 @@ from uavland.loop._filter_kernels import (
     F_IGNORE,
     F_LINK_VEL,
     F_ORDER,
-    F_Q,
     F_R_FIX,
     F_R_LINK,
     F_REACQUIRE,
@@ -83,6 +82,7 @@ from uavland.loop._filter_kernels import (
     FS_SIZE,
     LOST,
     OVERFLOW,
+    Q_FILTER,
     REACQUIRED,
     REJECTED,
     RERUNS,
@@ -150,7 +150,8 @@ def _check(path: str, ok: bool, what: str, value) -> None:
 class FilterSpec:
     """The platform filter of every UAV.
 
-    model: "cv" or "ca"; process_noise: q (m^2/s^3 for cv, m^2/s^5 for ca); gate: chi-square
+    model: "cv" or "ca"; process_noise: q (m^2/s^3 for cv, m^2/s^5 for ca), one for every
+    filter or a tuple of one per filter (UAV); gate: chi-square
     probability of the NIS gate in (0, 1], 1 disables it; lost_timeout: s; ignore_latency: fuse at
     arrival; use_link_velocity: fuse the link's velocity; fix_noise, link_position_noise,
     link_velocity_noise: std per axis (m, m/s) the filter assumes, None: the sensing spec's (the
@@ -161,7 +162,7 @@ class FilterSpec:
     """
 
     model: str = "cv"
-    process_noise: float = 1.0
+    process_noise: float | tuple[float, ...] = 1.0
     gate: float = 0.999
     lost_timeout: float = 1.0
     ignore_latency: bool = False
@@ -177,7 +178,12 @@ class FilterSpec:
         p = "estimation"
         _check(f"{p}.model", self.model in ("cv", "ca"), "must be 'cv' or 'ca'", self.model)
         q = self.process_noise
-        _check(f"{p}.process_noise", _finite(q) and q > 0, "must be > 0 and finite", q)
+        if isinstance(q, (tuple, list)):
+            ok = len(q) > 0 and all(_finite(a) and a > 0 for a in q)
+            _check(f"{p}.process_noise", ok, "every value must be > 0 and finite", q)
+            object.__setattr__(self, "process_noise", tuple(float(a) for a in q))
+        else:
+            _check(f"{p}.process_noise", _finite(q) and q > 0, "must be > 0 and finite", q)
         g = self.gate
         _check(f"{p}.gate", _finite(g) and 0 < g <= 1, "must be in (0, 1]", g)
         t = self.lost_timeout
@@ -202,11 +208,18 @@ class FilterSpec:
     def order(self) -> int:
         return 2 if self.model == "cv" else 3
 
+    def process_noises(self, n: int) -> np.ndarray:
+        """(n,) q of each of n filters."""
+        q = self.process_noise
+        if isinstance(q, tuple):
+            _check("estimation.process_noise", len(q) == n, f"needs {n} values", q)
+            return np.asarray(q, dtype=float)
+        return np.full(n, float(q))
+
     def packed(self, h: float, sensing: SensingSpec | None = None) -> np.ndarray:
         """(F_SIZE,) for the kernels, at control period h (s)."""
         fp = np.zeros(F_SIZE)
         fp[F_ORDER] = self.order
-        fp[F_Q] = self.process_noise
         fp[F_GATE3] = math.inf if self.gate >= 1 else chi2.ppf(self.gate, 3)
         fp[F_GATE6] = math.inf if self.gate >= 1 else chi2.ppf(self.gate, 6)
         fp[F_TIMEOUT] = self.lost_timeout
@@ -286,6 +299,7 @@ class PlatformFilters:
         self.fm = np.zeros((n, SLOTS + cap, 9, 9))
         self.win = np.zeros((n, cap, WINDOW_RECORD))
         self.fs = np.zeros((n, FS_SIZE))
+        self.q = spec.process_noises(n)
         self.est = np.zeros((n, EST_SIZE))
         self.decisions = np.zeros((n, decisions))
         for i in range(n):
@@ -310,6 +324,7 @@ class PlatformFilters:
             self.fv[i, slot] = x
             self.fm[i, slot] = P0
         self.fs[i] = 0.0
+        self.fs[i, Q_FILTER] = self.q[i]
         self.fs[i, [T_NOW, T_ANCHOR]] = t0
         self.fs[i, [T_ACC_NOW, T_ACC_ANCHOR]] = -math.inf
         self.decisions[i] = 0.0

@@ -120,8 +120,15 @@ def check_landing(scenario) -> None:
         raise ScenarioError(f"plant.{which}.model", "needs a sampled controller (control.rate)")
     if scenario.plant.uav.model == "quadrotor" and not scenario.plant.uav.max_tilt < 90.0:
         raise ScenarioError("plant.uav.max_tilt", "must be below 90 deg")
-    if scenario.sensing is not None and not sampled:
-        raise ScenarioError("sensing", "needs a sampled controller (control.rate)")
+    if scenario.sensing is not None:
+        if not sampled:
+            raise ScenarioError("sensing", "needs a sampled controller (control.rate)")
+        q = scenario.sensing.filter.process_noise
+        if isinstance(q, tuple) and len(q) != scenario.n:
+            raise ScenarioError(
+                "sensing.filter.process_noise",
+                f"one value per pair: {len(q)} given for {scenario.n} pairs",
+            )
     _check_safety(scenario, sampled)
     if scenario.landing.touchdown and not sampled:
         raise ScenarioError("landing.mode", "touchdown needs a sampled controller (control.rate)")

@@ -81,10 +81,11 @@ class FilterSettings(_Frozen):
     process noise q, the innovation gate's chi-square probability (1: no gate), the lost-target
     timeout (s), ``ignore_latency`` (fuse each fix at its arrival, as a filter unaware of the
     delay does), the prior's and a re-acquisition's std (position m, velocity m/s,
-    acceleration m/s^2)."""
+    acceleration m/s^2). ``process_noise`` is one q for every pair or a list of one per pair
+    (a platform that drives straight and one that manoeuvres need different q)."""
 
     model: Literal["cv", "ca"] = "cv"
-    process_noise: Positive = 1.0
+    process_noise: Positive | Annotated[tuple[Positive, ...], Field(min_length=1)] = 1.0
     gate: Annotated[Finite, Field(gt=0.0, le=1.0)] = 0.999
     lost_timeout: Positive = 1.0
     ignore_latency: bool = False
