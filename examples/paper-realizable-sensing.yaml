@@ -150,7 +150,7 @@ sensing:
     correlation_time: 0
   filter:
     model: ca
-    process_noise: [0.00015, 0.001]
+    process_noise: [0.00012, 0.0007]
     gate: 0.999
     lost_timeout: 1
     ignore_latency: false

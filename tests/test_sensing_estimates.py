@@ -91,11 +91,11 @@ def test_uavland_run_records_every_sample_of_a_sensing_run(tmp_path):
 def test_the_platform_filters_nees_follows_the_platforms_manoeuvres(sensed):
     """What the white-jerk (ca) filter's consistency is on this study, pair by pair and phase
     by phase, against the chi-square 95 % band of the trial-averaged NEES: before touchdown
-    pair 0's platform manoeuvres little and its filter (q = 1.5e-4 m^2/s^5) is inside the band;
-    pair 1's platform turns and brakes (faster changes than the white jerk of its q = 0.001
+    pair 0's platform manoeuvres little and its filter (q = 1.2e-4 m^2/s^5) is inside the band;
+    pair 1's platform turns and brakes (faster changes than the white jerk of its q = 7e-4
     allows) and its filter is overconfident (above the band); once landed (the deck nearly
     still) pair 1's is conservative, the velocity and acceleration's share of P being the
-    process noise that the still deck does not have, and pair 0's (its q 6.7 times smaller)
+    process noise that the still deck does not have, and pair 0's (its q 5.8 times smaller)
     stays inside the band. The whole-run average
     (tests/test_sensing_loop.py) mixes these. docs/practice.md, "Sensing and estimation",
     gives the numbers."""
