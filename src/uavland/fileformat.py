@@ -311,8 +311,14 @@ def kind_of(value: object) -> str:
     return f"a {type(value).__name__}"
 
 
-def parse_document(text: str, fmt: str = "yaml", source: str = "<text>") -> Mapping:
-    """The mapping in YAML or JSON text (``fmt`` "yaml" or "json"); problems as InputError."""
+def parse_document(
+    text: str,
+    fmt: str = "yaml",
+    source: str = "<text>",
+    expected: str = "keys (name, workspace, pairs ...)",
+) -> Mapping:
+    """The mapping in YAML or JSON text (``fmt`` "yaml" or "json"); problems as InputError.
+    ``expected`` says what the mapping holds, for the error on a document that is not one."""
     try:
         if fmt == "json":
             data = json.loads(text, object_pairs_hook=_json_object)
@@ -330,9 +336,7 @@ def parse_document(text: str, fmt: str = "yaml", source: str = "<text>") -> Mapp
         raise InputError(source, f"{where}YAML syntax error: {what}") from None
     if not isinstance(data, Mapping):
         kind = "an empty file" if data is None else kind_of(data)
-        raise InputError(
-            source, f"expected a mapping of keys (name, workspace, pairs ...), got {kind}"
-        )
+        raise InputError(source, f"expected a mapping of {expected}, got {kind}")
     return data
 
 

@@ -29,10 +29,8 @@ def plant_summary(result) -> dict | None:
     n = result.n
     out: dict = {"uav_model": plant.uav.model, "platform_model": plant.platform.model}
     if plant.uav.model == "quadrotor":
-        from uavland.plants.quadrotor import QuadrotorParams
-
-        w_max = QuadrotorParams.shipped(plant.uav.vehicle).rotor_speed_max
-        out["vehicle"] = plant.uav.vehicle
+        w_max = plant.uav.quadrotor_params().rotor_speed_max
+        out["vehicle"] = plant.uav.vehicle_name
         out["uavs"] = [
             {
                 "uav": i,
@@ -90,14 +88,14 @@ def plant_check_items(scenario, accel, platform_speed) -> list:
     plant, n = scenario.plant, scenario.n
     items = []
     if plant.uav.model == "quadrotor":
-        from uavland.plants.quadrotor import NUM_ROTORS, LowLevelSettings, QuadrotorParams
+        from uavland.plants.quadrotor import NUM_ROTORS, LowLevelSettings
 
-        q = QuadrotorParams.shipped(plant.uav.vehicle)
+        q = plant.uav.quadrotor_params()
         f = accel[:n] + np.array([0.0, 0.0, q.g])  # the specific thrust each UAV needs
         top = NUM_ROTORS * q.k_eta * q.rotor_speed_max**2 / q.mass
         need = np.linalg.norm(f, axis=-1)
         i = int(np.argmax(need))
-        text = f"{plant.uav.vehicle} thrust needed at t = 0: {need[i]:.4g} m/s^2 (uav {i});"
+        text = f"{plant.uav.vehicle_name} thrust needed at t = 0: {need[i]:.4g} m/s^2 (uav {i});"
         text = f"{text} all rotors at their maximum give {top:.4g} m/s^2"
         items.append(("plant_thrust", float(need[i]), top, bool(need[i] <= top), text))
         tilt = np.degrees(np.arccos(np.clip(f[:, 2] / np.maximum(need, 1e-300), -1.0, 1.0)))

@@ -17,7 +17,6 @@ one line when it is missing.
 from __future__ import annotations
 
 import importlib
-import json
 import time
 from dataclasses import dataclass
 from enum import Enum
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from uavland.flight.plan import PlanTrajectory, SampledPlan
+from uavland.scenario.vehicle_file import is_parameter_file, read_quad_params
 
 __all__ = [
     "VEHICLES",
@@ -49,30 +49,6 @@ VEHICLES = {
     "hummingbird": "rotorpy.vehicles.hummingbird_params",
     "px4-sih": "rotorpy.vehicles.px4_sihsim_quadx_params",
 }
-
-_REQUIRED_KEYS = (
-    "mass",
-    "Ixx",
-    "Iyy",
-    "Izz",
-    "Ixy",
-    "Ixz",
-    "Iyz",
-    "c_Dx",
-    "c_Dy",
-    "c_Dz",
-    "num_rotors",
-    "rotor_pos",
-    "rotor_directions",
-    "rotor_speed_min",
-    "rotor_speed_max",
-    "k_eta",
-    "k_m",
-    "k_d",
-    "k_z",
-    "k_flap",
-    "tau_m",
-)
 
 
 class RotorPyMissing(ImportError):
@@ -122,55 +98,22 @@ class Vehicle:
 def load_vehicle(spec: str) -> Vehicle:
     """A vehicle by name (:data:`VEHICLES`) or from a YAML/JSON file of RotorPy ``quad_params``.
 
-    In a file, ``rotor_pos`` maps rotor names to [x, y, z] (m) and ``rotor_directions`` is a
-    list of +-1; every other key is a number (or a list, for RotorPy's vectors such as ``rI``),
-    as in ``rotorpy/vehicles/*_params.py``.
-    ValueError (one line, naming the key or file) on anything else.
+    A file is read by :func:`uavland.scenario.vehicle_file.read_quad_params` (the reader of
+    ``plant.uav.vehicle`` too): ``rotor_pos`` maps rotor names to [x, y, z] (m),
+    ``rotor_directions`` is a list of +-1, every other key a number (or a list, for RotorPy's
+    vectors such as ``rI``), as in ``rotorpy/vehicles/*_params.py``. ValueError (one line,
+    naming the key or file) on anything else.
     """
     if spec in VEHICLES:
         require_rotorpy()
         params = dict(importlib.import_module(VEHICLES[spec]).quad_params)
         return Vehicle(spec, params)
-    path = Path(spec)
-    if path.suffix.lower() not in (".yaml", ".yml", ".json"):
+    if not is_parameter_file(spec):
         raise ValueError(
             f"unknown vehicle {spec!r}: choose {', '.join(VEHICLES)} or a .yaml/.json file"
         )
-    if not path.is_file():
-        raise ValueError(f"{path}: no such vehicle parameter file")
-    import yaml
-
-    text = path.read_text(encoding="utf-8")
-    try:
-        raw = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (ValueError, yaml.YAMLError) as exc:
-        raise ValueError(f"{path}: cannot read: {str(exc).splitlines()[0]}") from None
-    if not isinstance(raw, dict):
-        raise ValueError(f"{path}: expected a mapping of RotorPy quad_params")
-    missing = [k for k in _REQUIRED_KEYS if k not in raw]
-    if missing:
-        raise ValueError(f"{path}: missing {', '.join(missing)}")
-    params = dict(raw)
-    try:
-        params["rotor_pos"] = {
-            k: np.asarray(v, dtype=float).reshape(3) for k, v in raw["rotor_pos"].items()
-        }
-        params["rotor_directions"] = np.asarray(raw["rotor_directions"], dtype=float)
-        for key, value in raw.items():
-            if key not in ("rotor_pos", "rotor_directions"):
-                # numbers, and a few vectors (rI: the IMU's position in the body, m)
-                params[key] = (
-                    np.asarray(value, dtype=float) if isinstance(value, list) else float(value)
-                )
-        params["num_rotors"] = int(raw["num_rotors"])
-    except (TypeError, ValueError, AttributeError) as exc:
-        raise ValueError(f"{path}: bad value: {exc}") from None
-    rotors = params["num_rotors"]
-    if len(params["rotor_pos"]) != rotors or params["rotor_directions"].size != rotors:
-        raise ValueError(f"{path}: rotor_pos and rotor_directions need num_rotors entries")
-    for key in ("mass", "k_eta", "rotor_speed_max", "tau_m"):
-        if not params[key] > 0:
-            raise ValueError(f"{path}: {key} must be positive, got {params[key]}")
+    path = Path(spec)
+    params = read_quad_params(path)
     require_rotorpy()
     return Vehicle(path.stem, params)
 

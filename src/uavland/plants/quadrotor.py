@@ -115,6 +115,7 @@ from uavland.plants.quadrotor_dynamics import (
     tilt_angle,
     translational_state,
 )
+from uavland.plants.quadrotor_params import force_to_wrench
 
 __all__ = [
     "QuadrotorParams",
@@ -251,16 +252,7 @@ class QuadrotorParams:
             rotor_pos = np.array([np.asarray(r, dtype=float) for r in qp["rotor_pos"].values()])
             rotor_dir = np.asarray(qp["rotor_directions"], dtype=float).reshape(n)
             k_eta, k_m = float(qp["k_eta"]), float(qp["k_m"])
-            # RotorPy's allocation: rows thrust, (r x e_z)[0:2], (k_m/k_eta) dir
-            f_to_tm = np.vstack(
-                (
-                    np.ones((1, n)),
-                    np.hstack(
-                        [np.cross(r, np.array([0, 0, 1])).reshape(-1, 1)[0:2] for r in rotor_pos]
-                    ),
-                    ((k_m / k_eta) * rotor_dir).reshape(1, -1),
-                )
-            )
+            f_to_tm = force_to_wrench(rotor_pos, rotor_dir, k_eta, k_m)
             fields = dict(
                 mass=float(qp["mass"]),
                 tau_m=float(qp["tau_m"]),

@@ -49,6 +49,7 @@ __all__ = [
     "PX4_SIH",
     "QUAD_PARAMS",
     "quad_params",
+    "force_to_wrench",
 ]
 
 _D_CF = 0.043  # arm length of both Crazyflies, m
@@ -211,3 +212,13 @@ def quad_params(name: str) -> dict:
         return copy.deepcopy(QUAD_PARAMS[name])
     except KeyError:
         raise ValueError(f"unknown vehicle {name!r}: choose {', '.join(QUAD_PARAMS)}") from None
+
+
+def force_to_wrench(rotor_pos: np.ndarray, rotor_dir: np.ndarray, k_eta: float, k_m: float):
+    """RotorPy's allocation ``f_to_TM`` (rotors, rotors): rotor forces -> [thrust, moment x, y,
+    z] for 4 rotors; rows thrust, (r x e_z)[0:2], (k_m / k_eta) dir. ``rotor_pos`` (rotors, 3) m,
+    ``rotor_dir`` (rotors,) +-1."""
+    n = len(rotor_dir)
+    moments = np.hstack([np.cross(r, np.array([0, 0, 1])).reshape(-1, 1)[0:2] for r in rotor_pos])
+    yaw = ((k_m / k_eta) * np.asarray(rotor_dir, dtype=float)).reshape(1, -1)
+    return np.vstack((np.ones((1, n)), moments, yaw))

@@ -623,15 +623,18 @@ def unknown_law(law: str) -> str:
     return f"unknown law {law!r}" + (hint or f"; choose one of: {', '.join(sorted(LAWS))}")
 
 
-def scenario_from_data(data: object) -> Scenario:
-    """Validate parsed file content (a mapping) into a Scenario; every problem is InputError."""
+def scenario_from_data(data: object, base_dir: str | os.PathLike | None = None) -> Scenario:
+    """Validate parsed file content (a mapping) into a Scenario; every problem is InputError.
+    ``base_dir``: the folder that relative paths in it (``plant.uav.vehicle``) start from; None
+    for the working folder."""
     if not isinstance(data, Mapping):
         kind = "nothing" if data is None else ff.kind_of(data)
         raise ff.InputError(
             "scenario", f"expected a mapping of keys (name, workspace, pairs ...), got {kind}"
         )
     try:
-        scenario = Scenario.model_validate(dict(data))
+        context = None if base_dir is None else {"base_dir": Path(base_dir)}
+        scenario = Scenario.model_validate(dict(data), context=context)
     except ValidationError as exc:
         raise format_validation_error(exc) from None
     except ScenarioError as exc:
@@ -646,8 +649,9 @@ def parse_scenario(text: str, fmt: str = "yaml", source: str = "<text>") -> Scen
 
 
 def load_scenario(path: str | os.PathLike) -> Scenario:
-    """Read a scenario file: ``.json`` as JSON, anything else as YAML (JSON is YAML too)."""
-    return scenario_from_data(ff.read_document(path))
+    """Read a scenario file: ``.json`` as JSON, anything else as YAML (JSON is YAML too); a
+    relative path inside it is taken from the file's folder."""
+    return scenario_from_data(ff.read_document(path), Path(path).absolute().parent)
 
 
 def _resolved(scenario: Scenario) -> dict:

@@ -2,7 +2,8 @@
 
 ``plant: {uav: {model: quadrotor, vehicle: crazyflie}, platform: {model: car}}``. Each UAV is a
 point mass (``point-mass``, the default: the paper's model) or a 6-DoF quadrotor
-(``quadrotor``: :mod:`uavland.plants.quadrotor`, RotorPy's Multirotor compiled, flown by a
+(``quadrotor``: :mod:`uavland.plants.quadrotor`, RotorPy's Multirotor compiled, one of RotorPy's
+shipped vehicles or a file of its ``quad_params`` (:class:`VehicleParams`), flown by a
 differential-flatness thrust and attitude map with RotorPy SE3Control's attitude law, tilt and
 thrust limits, rotor-speed limits and first-order motors); each platform a point mass or a car
 (``car``: a kinematic bicycle with steering-angle, steering-rate, speed and acceleration limits,
@@ -15,37 +16,132 @@ loop on vehicle dynamics", has the models and the numbers.
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from uavland.fileformat import FieldError, suggest
+from uavland.plants.quadrotor_params import force_to_wrench
 from uavland.scenario.numbers import Positive
+from uavland.scenario.vehicle_file import (
+    check_quad_params,
+    is_parameter_file,
+    plain_quad_params,
+    read_quad_params,
+)
 
-__all__ = ["Plant", "UavPlant", "PlatformPlant", "CarLimits", "VEHICLES"]
+__all__ = ["Plant", "UavPlant", "VehicleParams", "PlatformPlant", "CarLimits", "VEHICLES"]
 
 VEHICLES = ("crazyflie", "crazyflie-brushless", "hummingbird", "px4-sih")
+_FIELD = "plant.uav.vehicle"
 
 
 class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class VehicleParams(_Frozen):
+    """A vehicle given by its RotorPy ``quad_params`` (``plant.uav.vehicle`` read from a file):
+    ``name`` (the file's stem, shown in summaries and figures), ``source`` (the file read, a
+    record only) and the parameters themselves, JSON-ready. A scenario written out (a run
+    folder's scenario.yaml) carries this mapping, so it flies the same vehicle without the file.
+    """
+
+    name: str
+    source: str | None = None
+    quad_params: dict[str, Any]
+
+    @field_validator("quad_params")
+    @classmethod
+    def _checked(cls, value: dict) -> dict:
+        return plain_quad_params(
+            _four_rotors(check_quad_params(value, "quad_params"), "quad_params")
+        )
+
+
+def _four_rotors(params: dict, source: str) -> dict:
+    """What the compiled plant needs beyond RotorPy's keys: four rotors, an allocation that
+    can be inverted (``QuadrotorParams.from_quad_params``)."""
+    if params["num_rotors"] != 4:
+        raise ValueError(f"{source}: num_rotors: only 4 rotors, got {params['num_rotors']}")
+    rotors = np.array(list(params["rotor_pos"].values()))
+    f_to_tm = force_to_wrench(rotors, params["rotor_directions"], params["k_eta"], params["k_m"])
+    if np.linalg.matrix_rank(f_to_tm) < 4:
+        raise ValueError(f"{source}: rotor_pos: the rotors cannot give every moment (singular)")
+    return params
+
+
+def _vehicle(value: object, base: Path | None) -> object:
+    """A shipped name as is, a parameter file (relative to ``base``, else the working folder)
+    read into :class:`VehicleParams`, a mapping validated as one; FieldError otherwise."""
+    if isinstance(value, VehicleParams):
+        return value
+    if isinstance(value, Mapping):
+        try:
+            return VehicleParams.model_validate(dict(value))
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            cause = (err.get("ctx") or {}).get("error")  # a check's own message names its key
+            where = ".".join(str(p) for p in err["loc"])
+            raise FieldError(_FIELD, str(cause) if cause else f"{where}: {err['msg']}") from None
+    if not isinstance(value, str):
+        raise FieldError(_FIELD, f"expected a vehicle name or a file, got {value!r}")
+    if value in VEHICLES:
+        return value
+    if not is_parameter_file(value):
+        choices = f"choose {', '.join(VEHICLES)} or a .yaml/.yml/.json file of quad_params"
+        raise FieldError(_FIELD, f"unknown vehicle {value!r}{suggest(value, VEHICLES)}; {choices}")
+    path = Path(value).expanduser()
+    path = (path if path.is_absolute() else (base or Path.cwd()) / path).resolve()
+    try:
+        params = _four_rotors(read_quad_params(path), str(path))
+    except ValueError as exc:
+        raise FieldError(_FIELD, str(exc)) from None
+    return VehicleParams(name=path.stem, source=str(path), quad_params=params)
+
+
 class UavPlant(_Frozen):
     """A UAV's plant: ``model`` point-mass or quadrotor; for a quadrotor, ``vehicle`` (one of
-    RotorPy's shipped parameter sets, :data:`VEHICLES`), the attitude loop's ``inner_rate`` (Hz),
-    the thrust direction's ``max_tilt`` (deg), ``max_saturation_time`` (s): how long the
-    thrust may stay at its limit before the run stops with ``Status.PLANT_SATURATED`` (a
-    vehicle held at full thrust is out of control), and ``max_step`` (s): the largest RK4 step
-    of its dynamics (None: a fifth of the motor time constant, where the compiled plant equals
-    RotorPy to 1e-6 m over 10 s; one step per attitude-loop step is about three times faster
-    and, for a Crazyflie, still within 1e-4 m: docs/practice.md)."""
+    RotorPy's shipped parameter sets, :data:`VEHICLES`, or a .yaml/.yml/.json file of RotorPy
+    ``quad_params``: a relative path is taken from the scenario file's folder, or the working
+    folder for a scenario built in Python; it is read at once into :class:`VehicleParams`), the
+    attitude loop's ``inner_rate`` (Hz), the thrust direction's ``max_tilt`` (deg),
+    ``max_saturation_time`` (s): how long the thrust may stay at its limit before the run stops
+    with ``Status.PLANT_SATURATED`` (a vehicle held at full thrust is out of control), and
+    ``max_step`` (s): the largest RK4 step of its dynamics (None: a fifth of the motor time
+    constant, where the compiled plant equals RotorPy to 1e-6 m over 10 s; one step per
+    attitude-loop step is about three times faster and, for a Crazyflie, still within 1e-4 m:
+    docs/practice.md)."""
 
     model: Literal["point-mass", "quadrotor"] = "point-mass"
-    vehicle: Literal["crazyflie", "crazyflie-brushless", "hummingbird", "px4-sih"] = "crazyflie"
+    vehicle: str | VehicleParams = "crazyflie"
     inner_rate: Positive = 500.0
     max_tilt: Positive = 45.0
     max_saturation_time: Positive = 2.0
     max_step: Positive | None = None
+
+    @field_validator("vehicle", mode="before")
+    @classmethod
+    def _read_vehicle(cls, value, info):
+        base = (info.context or {}).get("base_dir")
+        return _vehicle(value, None if base is None else Path(base))
+
+    @property
+    def vehicle_name(self) -> str:
+        """The shipped name, or the parameter file's stem."""
+        return self.vehicle if isinstance(self.vehicle, str) else self.vehicle.name
+
+    def quadrotor_params(self):
+        """The vehicle as :class:`uavland.plants.quadrotor.QuadrotorParams` (loads numba)."""
+        from uavland.plants.quadrotor import QuadrotorParams
+
+        if isinstance(self.vehicle, str):
+            return QuadrotorParams.shipped(self.vehicle)
+        v = self.vehicle
+        return QuadrotorParams.from_quad_params(v.quad_params, name=v.name)
 
 
 class CarLimits(_Frozen):

@@ -118,7 +118,7 @@ class _Inputs:
         )
         self.deck, self.motion, self.landing = _touchdown_inputs(scenario, self.x, t_end)
         self.plants, self.plant_state = _plant_inputs(scenario, self.x, self.motion.own)
-        self.plants_vehicle_name = scenario.plant.uav.vehicle
+        self.plants_vehicle_name = scenario.plant.uav.vehicle_name
         self.bank, self.filters, self.estimation = _estimation_inputs(scenario, self.x, self.h)
         hooked = scenario.safety is not None or scenario.communication is not None
         self.hook = sk.Hook(
@@ -256,7 +256,7 @@ def _plant_inputs(scenario, x0: np.ndarray, own: np.ndarray):
     S = np.zeros((n, quad.NS))
     blocks = x0.reshape(n, 4, 3)
     if quads:
-        params = quad.QuadrotorParams.shipped(plant.uav.vehicle)
+        params = plant.uav.quadrotor_params()
         settings = quad.LowLevelSettings(
             max_tilt=math.radians(plant.uav.max_tilt),
             inner_rate=plant.uav.inner_rate,

@@ -96,13 +96,13 @@ def thrust(result, new_figure, time_axis, style: dict) -> Figure:
     """Collective thrust and the fastest rotor of each quadrotor UAV as fractions of their
     maxima (all rotors at rotor_speed_max) against time, with hover and the limit; the time at
     the thrust limit from the run's plant report in the title."""
-    from uavland.plants.quadrotor import NUM_ROTORS, QuadrotorParams
+    from uavland.plants.quadrotor import NUM_ROTORS
     from uavland.solvers import plant_loop as pl
 
     r, n = result, result.n
     rows = r.plant_rows[:, :n]
     fly = _flying(rows)
-    params = QuadrotorParams.shipped(r.scenario.plant.uav.vehicle)
+    params = r.scenario.plant.uav.quadrotor_params()
     hover = params.mass * params.g / (NUM_ROTORS * params.k_eta * params.rotor_speed_max**2)
     summary = getattr(r, "sample_summary", None)
     report = getattr(summary, "plant_report", None)
@@ -126,7 +126,7 @@ def thrust(result, new_figure, time_axis, style: dict) -> Figure:
         ax_t.set_ylabel("thrust / max thrust")
         ax_t.set_title(f"(a) collective thrust{at_limit}")
         ax_w.set_ylabel("rotor speed / max")
-        ax_w.set_title(f"(b) fastest rotor ({r.scenario.plant.uav.vehicle})")
+        ax_w.set_title(f"(b) fastest rotor ({r.scenario.plant.uav.vehicle_name})")
         time_axis(ax_w, r, True)
         ax_t.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return fig
