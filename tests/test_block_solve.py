@@ -76,20 +76,18 @@ def test_blocks_meet_the_tolerance(threaded_model):
 
 
 def test_blocks_take_the_run_of_gmres_with_the_same_blocks(counted):
-    blocks, gmres, _ = counted
+    """The same run as GMRES on the same block Jacobian, and no J v products and no GMRES
+    iterations: one preconditioner solve a Newton iteration, each Newton iteration one RHS
+    call (plus CVODE's first evaluation). One test: the fixture's calls are made in it."""
+    blocks, gmres, calls = counted
     assert blocks.message == gmres.message and blocks.t[-1] == gmres.t[-1] == T_END
     assert abs(blocks.steps - gmres.steps) <= 0.05 * gmres.steps
     y, ref = blocks.y[-1], gmres.y[-1]
     err = np.abs(y - ref) / (1e-8 * np.abs(ref) + 1e-10)
     assert err.max() < 20.0, err.max()  # 0.78 measured (1135 and 1133 steps)
-
-
-def test_blocks_solve_each_newton_system_with_one_preconditioner_call(counted):
-    blocks, _, calls = counted
-    # no J v products and no GMRES iterations: one preconditioner solve a Newton iteration,
-    # and each Newton iteration evaluates the RHS once (plus CVODE's first evaluation)
     assert calls["jtimes"] == 0
     assert blocks.steps <= calls["psolve"] <= blocks.nfev - 1
+    assert gmres.solver == "cvode-krylov" and blocks.solver == "cvode-blocks"
 
 
 def test_blocks_stop_at_the_contact():
@@ -104,7 +102,7 @@ def test_blocks_stop_at_the_contact():
     assert abs(ours.contact_time - theirs.contact_time) <= 1e-6 * theirs.contact_time
 
 
-def test_the_cvode_backend_picks_blocks_for_threaded_models(threaded_model, monkeypatch):
+def test_the_cvode_backend_picks_blocks_for_threaded_models(threaded_model, monkeypatch, paper):
     sc, model = threaded_model
     assert default_linear(model) == "blocks"
     assert default_linear(Kernels(sc.params, "exact", interaction_radius=60.0)) == "krylov"
@@ -112,8 +110,14 @@ def test_the_cvode_backend_picks_blocks_for_threaded_models(threaded_model, monk
     assert default_linear(Kernels(small.params, "exact", interaction_radius=60.0)) == "dense"
     monkeypatch.setattr(cvode_jit, "available", lambda: False)
     assert default_linear(model) == "krylov"
-    with pytest.raises(ValueError, match="linear: 'blocks' needs"):
+    needs = "^linear: 'blocks' needs the SUNDIALS libraries that scikit-sundae ships$"
+    with pytest.raises(ValueError, match=needs):
         integrate_cvode(sc.initial_state(), model, 1.0, linear="blocks")
+    # the other linear solvers still run without them, through scikit-sundae's callbacks
+    few = Kernels(paper.params, "exact")
+    for linear in ("dense", "krylov"):
+        out = integrate_cvode(paper.initial_state(), few, 1.0, linear=linear)
+        assert out.success and out.t[-1] == 1.0 and out.solver == f"cvode-{linear}"
 
 
 def test_an_unknown_linear_solver_is_refused(threaded_model):

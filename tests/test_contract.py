@@ -53,17 +53,28 @@ def test_dispatcher_substitutes_nothing_for_a_user_law(paper):
 def test_save_at_rejects_what_it_cannot_mean():
     with pytest.raises(ValueError, match="max_points: must be at least 2"):
         SaveAt(max_points=1)
-    with pytest.raises(ValueError, match="not both"):
+    with pytest.raises(ValueError, match="^SaveAt: give t_eval or max_points, not both$"):
         SaveAt(t_eval=np.array([0.0, 1.0]), max_points=5)
     assert SaveAt().every_step and not SaveAt(max_points=3).every_step
+    times = SaveAt(t_eval=[0, 1, 2]).t_eval  # any sequence: kept as a float array
+    assert isinstance(times, np.ndarray) and times.dtype == np.float64
+    np.testing.assert_array_equal(times, [0.0, 1.0, 2.0])
 
 
 @pytest.mark.parametrize("solver", ["cvode", "radau", "radau-jit"])
 def test_every_back_end_returns_one_output_type_with_one_dense_form(paper, solver):
     law = get_law("exact")
-    for save in (SaveAt(), SaveAt(t_eval=np.linspace(0.0, 5.0, 6)), SaveAt(max_points=4)):
+    saves = (SaveAt(), SaveAt(t_eval=np.linspace(0.0, 5.0, 6)), SaveAt(max_points=4))
+    for save in (*saves, SaveAt(max_points=10**6)):  # more than the steps: every one kept
         out = integrate(paper.initial_state(), paper.params, law, 5.0, solver=solver, save=save)
         assert isinstance(out, RunOutput) and out.outcome is Outcome.REACHED_END
+        assert out.message == "reached t_end" and out.t[0] == 0.0 and out.t[-1] == 5.0
+        counts = (out.steps, out.nfev, out.njev, out.nlu)
+        assert all(isinstance(c, int) and c >= 0 for c in counts), counts
+        assert out.nfev >= out.steps >= 1 and out.njev >= 1
+        assert np.all(np.diff(out.t) > 0) and out.y.shape == (out.t.size, 12 * paper.n)
+        if save.t_eval is not None:
+            np.testing.assert_array_equal(out.t, save.t_eval)
         if save.max_points is not None:
             assert out.t.size <= save.max_points and out.dense is None
         else:
@@ -138,3 +149,106 @@ def test_write_run_leaves_nothing_when_aborted(tmp_path, paper):
     with pytest.raises(KeyboardInterrupt):
         runfolder.write_run(r, tmp_path / "run", figures=False, report=False, before_commit=abort)
     assert list(tmp_path.iterdir()) == []
+
+
+def _record(save, t_steps, stop=False):
+    """A Recorder fed steps 0 -> t_steps[0] -> ... of the line y(t) = (t, 2 t, -t) (so every
+    interpolation of it is exact); the run stops at the last step when ``stop``."""
+    from uavland.solvers.recorder import Recorder
+
+    def line(ts):
+        ts = np.asarray(ts, dtype=float)
+        return np.stack([ts, 2 * ts, -ts], axis=-1)
+
+    rec = Recorder(line(0.0), save)
+    t_old = 0.0
+    for k, t_new in enumerate(t_steps):
+        last = k == len(t_steps) - 1
+        rec.step(t_old, float(t_new), line(t_new), line, stopped=stop and last)
+        t_old = float(t_new)
+    t, y = rec.arrays()
+    np.testing.assert_array_equal(y, line(t))  # each row is the state at its time
+    return t
+
+
+@pytest.mark.parametrize("max_points", [2, 3, 4, 7])
+def test_recorder_thins_evenly(max_points):
+    """SaveAt(max_points=m): at most m samples, t = 0 first, the others every s-th step for one
+    stride s (the decimation keeps them evenly spread), each the state at its time."""
+    for steps in range(1, 40):
+        t = _record(SaveAt(max_points=max_points), np.arange(1, steps + 1, dtype=float))
+        assert t[0] == 0.0 and t.size <= max_points and np.all(np.diff(t) > 0), (steps, t)
+        if t.size >= 3:
+            stride = t[1] - t[0]
+            assert np.all(np.diff(t[:-1]) == stride) and t[-1] - t[-2] <= stride, (steps, t)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="Recorder drops the last step when the run's last step is the one that fills the "
+    "buffer (steps = (m - 1) 2^k): the decimation keeps the even indices only",
+)
+@pytest.mark.parametrize("max_points", [2, 4])
+def test_recorder_keeps_the_last_state(max_points):
+    """SaveAt promises the first and the last state of every run (known to fail: above)."""
+    for steps in range(1, 40):
+        t = _record(SaveAt(max_points=max_points), np.arange(1, steps + 1, dtype=float))
+        assert t[-1] == steps, (steps, t)
+
+
+def test_recorder_keeps_every_step_or_exactly_the_t_eval_times():
+    steps = np.array([0.3, 1.1, 2.0, 2.6, 4.0])
+    np.testing.assert_array_equal(_record(SaveAt(), steps), np.concatenate([[0.0], steps]))
+    t_eval = np.array([0.0, 0.5, 1.1, 3.0, 4.0])
+    np.testing.assert_array_equal(_record(SaveAt(t_eval=t_eval), steps), t_eval)
+    # t_eval without t = 0, and a run stopped early (at 2.6): the times reached, then the stop
+    got = _record(SaveAt(t_eval=t_eval[1:]), steps[:4], stop=True)
+    np.testing.assert_array_equal(got, [0.5, 1.1, 2.6])
+
+
+@pytest.mark.parametrize("with_second", [False, True])
+def test_hermite_dense_is_exact_for_polynomials_of_its_degree(with_second):
+    """Cubic Hermite (y, y') reproduces cubics, quintic Hermite (y, y', y'') quintics: to
+    rounding (1e-12 of the values' scale) at points inside every uneven interval, at the
+    nodes, scalar and vector queries alike."""
+    from uavland.solvers.recorder import HermiteDense
+
+    degree = 5 if with_second else 3
+    rng = np.random.default_rng(4)
+    coef = rng.normal(size=(degree + 1, 3))  # three components
+    p = [np.polynomial.Polynomial(coef[:, j]) for j in range(3)]
+
+    def values(ts, d=0):
+        return np.stack([q.deriv(d)(ts) if d else q(ts) for q in p], axis=-1)
+
+    t = np.cumsum(rng.uniform(0.2, 1.0, size=9)) - 0.5
+    dense = HermiteDense(t, values(t), values(t, 1), values(t, 2) if with_second else None)
+    tq = np.concatenate([rng.uniform(t[0], t[-1], 200), t])
+    scale = np.abs(values(tq)).max()
+    got = dense(tq)
+    assert got.shape == (3, tq.size)
+    assert np.max(np.abs(got - values(tq).T)) <= 1e-12 * scale
+    for x in tq[::37]:
+        np.testing.assert_allclose(dense(x), values(x), rtol=0, atol=1e-12 * scale)
+    one = HermiteDense(t[:1], values(t[:1]), values(t[:1], 1), None)
+    np.testing.assert_array_equal(one(t[0] + 1.0), values(t[0]))  # one sample: a constant
+
+
+@pytest.mark.parametrize("with_second", [False, True])
+def test_hermite_dense_error_meets_its_bound_on_a_sine(with_second):
+    """sin through h-spaced samples: error <= h^4 / 384 max|f''''| (cubic), h^6 / 46080
+    max|f^(6)| (quintic), the Hermite remainders, and it falls as h^4 or h^6."""
+    from uavland.solvers.recorder import HermiteDense
+
+    tq = np.linspace(0.0, 3.0, 601)
+    errors = []
+    for h in (0.2, 0.1):
+        t = np.arange(0.0, 3.0 + h / 2, h)
+        ypp = -np.sin(t)[:, None] if with_second else None
+        dense = HermiteDense(t, np.sin(t)[:, None], np.cos(t)[:, None], ypp)
+        error = np.max(np.abs(dense(tq)[0] - np.sin(tq)))
+        bound = h**6 / 46080 if with_second else h**4 / 384
+        assert error <= bound, (h, error, bound)
+        errors.append(error)
+    order = 6 if with_second else 4
+    assert errors[0] / errors[1] >= 0.7 * 2**order

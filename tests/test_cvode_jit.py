@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from uavland.compiled import compiled_model
 from uavland.compiled.pairs import all_pairs
 from uavland.model.control import get_law
 from uavland.scenario import builtins as scenarios
-from uavland.solvers import cvode_calls, cvode_jit
+from uavland.solvers import cvode, cvode_calls, cvode_jit
 from uavland.solvers.cvode import compiled_applies, integrate_cvode
 
 if not cvode_jit.available():
@@ -130,9 +131,14 @@ def test_scope_and_refusals(paper):
     avoiding = scenarios.overfly(avoid_other_platforms=True)
     assert not compiled_applies(compiled_model(avoiding.params, law))
     x0 = paper.initial_state()
-    with pytest.raises(ValueError, match="keeps every step"):
+    refusal = re.escape(
+        "compiled CVODE callbacks: only the dense run that keeps every step (no t_eval or "
+        f"max_points; n <= {cvode.COMPILED_MAX_N}; all pairs, no shaping, threads or "
+        "avoid_other_platforms) with scikit-sundae's SUNDIALS libraries found"
+    )
+    with pytest.raises(ValueError, match=f"^{refusal}$"):
         integrate_cvode(x0, model, 10.0, compiled=True, max_points=50)
-    with pytest.raises(ValueError, match="keeps every step"):
+    with pytest.raises(ValueError, match=f"^{refusal}$"):
         integrate_cvode(x0, model, 10.0, compiled=True, linear="krylov")
 
 

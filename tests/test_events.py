@@ -1,7 +1,7 @@
 """Events on every path: each wall, obstacles, UAV and platform pairs, under the compiled laws
 (CVODE root function, ``contact_from_kernels``) and under a user-defined law (scipy Radau,
-``find_contact`` and ``min_gap``); the step-by-step CVODE driver's event return and failure
-branches; a contact with ``max_points``.
+``find_contact`` and ``min_gap``); the CVODE drivers' (one call, step by step, Python or
+compiled callbacks) event returns and failure branches; a contact with ``max_points``.
 
 Every scenario has the gains of the avoided thing set to 1e-12 and a weak damping, so a body
 launched at it reaches it in well under a second.
@@ -148,6 +148,35 @@ def test_find_contact_names_the_smallest_gap():
     assert not contact.out_of_bounds
 
 
+def test_both_contact_finders_name_a_uav_at_another_pairs_platform():
+    """UAV 0 2 m beside platform 1 (its own is 40 m away): the numpy and the compiled finder
+    both name kind "platform", body "uav 0", other "platform 1", with that clearance."""
+    from uavland.compiled import compiled_model
+    from uavland.model.contact import contact_from_kernels
+    from uavland.model.control import get_law
+
+    sc = pairs_scenario([(60, 100, 10), (100, 100, 10)], [(0, 0, 0), (0, 0, 0)])
+    data = sc.model_dump()
+    data["pairs"][0]["uav"]["position"] = (100, 107, 10)
+    sc = uavland.Scenario.model_validate(data)
+    x = sc.initial_state()
+    gap = float(clearances(x, sc.params).uav_platform[0, 1])
+    assert 0.0 < gap == min_gap(x, sc.params)
+    model = compiled_model(sc.params, get_law("exact"))
+    for contact in (find_contact(x, sc.params), contact_from_kernels(model, x)):
+        assert (contact.kind, contact.body, contact.other) == ("platform", "uav 0", "platform 1")
+        assert contact.gap == pytest.approx(gap, rel=1e-12)
+        assert contact.describe() == "uav 0 touched platform 1" and not contact.out_of_bounds
+    # UAV 0 2 m beside its own platform instead (at its centre's height): "own_platform"
+    data["pairs"][0]["uav"]["position"] = (60, 107, 10)
+    x = uavland.Scenario.model_validate(data).initial_state()
+    own = float(clearances(x, sc.params).uav_own_platform[0])
+    assert 0.0 < own == min_gap(x, sc.params)
+    for contact in (find_contact(x, sc.params), contact_from_kernels(model, x)):
+        assert (contact.kind, contact.other) == ("own_platform", "platform 0")
+        assert contact.describe() == "uav 0 struck its own platform from the side"
+
+
 COLLIDE = one_pair(
     (100, 100, 75),
     (0, 0, -50),
@@ -185,13 +214,55 @@ def test_no_contact_when_the_gain_is_real():
         assert r.contact is None and r.contact_time is None and r.status.ok, r.message
 
 
-def test_cvode_step_by_step_failure_is_solver_failed(paper, monkeypatch):
+@pytest.mark.parametrize("driver", ["one call", "step by step"])
+def test_cvode_failure_is_solver_failed(paper, monkeypatch, driver):
+    """A RHS that turns NaN mid-run: CVODE fails, on the one-call driver (scikit-sundae's
+    solve) and the step-by-step one (progress), as SOLVER_FAILED at the last step it took."""
     poison_compiled_rhs(monkeypatch)
     seen = []
-    r = uavland.simulate(paper, t_end=100.0, solver="cvode", progress=seen.append)
+    progress = seen.append if driver == "step by step" else None
+    r = uavland.simulate(paper, t_end=100.0, solver="cvode", progress=progress)
     assert r.status is uavland.Status.SOLVER_FAILED
-    assert r.message.startswith(("solver failed at t = ", "non-finite state at t = "))
+    assert r.t.size > 2 and 0.0 < r.t[-1] < 100.0
+    assert r.message.startswith(f"solver failed at t = {r.t[-1]:.6g}: "), r.message
     assert np.all(np.isfinite(r.y)) and r.contact is None
+
+
+def test_one_call_run_cuts_before_a_non_finite_state():
+    """The one-call drivers' run dict: a non-finite row ends the run before it, as DIVERGED
+    with its time, and no contact (the touch flag dropped); a failure keeps the samples."""
+    from uavland.solvers.base import Outcome
+    from uavland.solvers.cvode import _one_call_run
+
+    t = np.array([0.0, 0.5, 1.25, 2.0])
+    y = np.arange(12.0).reshape(4, 3)
+    y[2, 1] = np.nan
+    run = _one_call_run(t, y, "", True)
+    assert run["outcome"] is Outcome.DIVERGED and run["hit"] is False
+    assert run["message"] == "non-finite state at t = 1.25"
+    np.testing.assert_array_equal(run["t"], t[:2])
+    np.testing.assert_array_equal(run["steps_y"], y[:2])
+    assert run["steps"] == 1
+    y[2, 1] = 7.0
+    run = _one_call_run(t, y, "too much work", False)
+    assert run["outcome"] is Outcome.SOLVER_FAILED and run["steps"] == 3
+    assert run["message"] == "solver failed at t = 2: too much work"
+
+
+def test_python_callbacks_stop_at_the_compiled_runs_contact():
+    """scikit-sundae's one-call solve (Python callbacks) finds the root the compiled
+    callbacks find: the same contact, at the same time (the same CVODE on the same kernels)."""
+    from uavland.compiled import compiled_model
+    from uavland.model.control import get_law
+    from uavland.solvers.cvode import integrate_cvode
+
+    model = compiled_model(COLLIDE.params, get_law("exact"))
+    x0 = COLLIDE.initial_state()
+    python, compiled = (integrate_cvode(x0, model, 10.0, compiled=c) for c in (False, True))
+    assert python.contact is not None and compiled.contact is not None
+    assert python.contact.describe() == compiled.contact.describe() == "uav 0 touched obstacle 0"
+    assert python.contact_time == pytest.approx(compiled.contact_time, rel=0, abs=1e-9)
+    assert 0.0 < python.contact_time < 10.0 and python.t[-1] == python.contact_time
 
 
 def test_user_law_that_returns_nan_is_solver_failed():

@@ -150,3 +150,27 @@ def test_a_non_finite_state_is_solver_failed(paper, monkeypatch):
     assert r.status is uavland.Status.SOLVER_FAILED
     assert r.message.startswith("non-finite state at t = ")
     assert r.stats.steps == 20 and np.all(np.isfinite(r.y))
+
+
+def test_progress_is_reported_every_chunk_of_steps(paper, monkeypatch):
+    """With progress the compiled loop hands back every PROGRESS_CHUNK steps, so progress is
+    told while the run goes: step k's time comes from compiled call k // PROGRESS_CHUNK + 1."""
+    from uavland.solvers import radau_loop as radau
+    from uavland.solvers.radau_jit import PROGRESS_CHUNK
+
+    calls = [0]
+    real = radau.radau_run
+
+    def counting(*args):
+        calls[0] += 1
+        return real(*args)
+
+    monkeypatch.setattr(radau, "radau_run", counting)
+    seen = []
+    r = uavland.simulate(
+        paper, t_end=300.0, solver="radau-jit", progress=lambda t: seen.append((t, calls[0]))
+    )
+    steps = r.stats.steps
+    assert steps > 3 * PROGRESS_CHUNK and len(seen) == steps
+    assert [c for _, c in seen] == [k // PROGRESS_CHUNK + 1 for k in range(steps)]
+    assert [t for t, _ in seen] == r.t[1:].tolist()
