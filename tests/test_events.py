@@ -228,6 +228,17 @@ def test_cvode_failure_is_solver_failed(paper, monkeypatch, driver):
     assert np.all(np.isfinite(r.y)) and r.contact is None
 
 
+@pytest.mark.xfail(
+    strict=True,
+    raises=ValueError,
+    reason="Recorder.arrays() cannot reshape zero samples: a step-by-step run that fails "
+    "before its first t_eval time (none at t = 0) raises instead of ending SOLVER_FAILED",
+)
+def test_cvode_failure_before_the_first_t_eval_time_is_solver_failed(paper):
+    r = uavland.simulate(paper, t_end=10.0, rtol=1e-17, atol=1e-19, t_eval=[5.0, 10.0])
+    assert r.status is uavland.Status.SOLVER_FAILED and r.t.size == 0
+
+
 def test_one_call_run_cuts_before_a_non_finite_state():
     """The one-call drivers' run dict: a non-finite row ends the run before it, as DIVERGED
     with its time, and no contact (the touch flag dropped); a failure keeps the samples."""
