@@ -183,14 +183,10 @@ def test_recorder_thins_evenly(max_points):
             assert np.all(np.diff(t[:-1]) == stride) and t[-1] - t[-2] <= stride, (steps, t)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Recorder drops the last step when the run's last step is the one that fills the "
-    "buffer (steps = (m - 1) 2^k): the decimation keeps the even indices only",
-)
 @pytest.mark.parametrize("max_points", [2, 4])
 def test_recorder_keeps_the_last_state(max_points):
-    """SaveAt promises the first and the last state of every run (known to fail: above)."""
+    """SaveAt promises the first and the last state of every run, also when the last step is
+    the one that fills the buffer (steps = (m - 1) 2^k) and the decimation drops it."""
     for steps in range(1, 40):
         t = _record(SaveAt(max_points=max_points), np.arange(1, steps + 1, dtype=float))
         assert t[-1] == steps, (steps, t)

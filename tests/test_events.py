@@ -228,15 +228,12 @@ def test_cvode_failure_is_solver_failed(paper, monkeypatch, driver):
     assert np.all(np.isfinite(r.y)) and r.contact is None
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="Recorder.arrays() cannot reshape zero samples: a step-by-step run that fails "
-    "before its first t_eval time (none at t = 0) raises instead of ending SOLVER_FAILED",
-)
 def test_cvode_failure_before_the_first_t_eval_time_is_solver_failed(paper):
+    """A step-by-step run that fails before its first t_eval time (none at t = 0) ends
+    SOLVER_FAILED with its last good state as the stop time's sample."""
     r = uavland.simulate(paper, t_end=10.0, rtol=1e-17, atol=1e-19, t_eval=[5.0, 10.0])
     assert r.status is uavland.Status.SOLVER_FAILED
+    assert r.t.size == 1 and 0.0 <= r.t[0] < 5.0 and np.all(np.isfinite(r.y))
 
 
 def test_one_call_run_cuts_before_a_non_finite_state():

@@ -354,16 +354,20 @@ def step_loop(x0, t_end: float, save, progress, advance, interpolate) -> dict:
     keep_steps = save.max_points is None  # the dense output needs every step
     steps_t, steps_y = [0.0], [x0.copy()]
     t_prev, steps, outcome, message, hit = 0.0, 0, Outcome.REACHED_END, "", False
+    y_prev = x0
     while True:
         out = advance()
         if isinstance(out, str):
             outcome, message = Outcome.SOLVER_FAILED, f"solver failed at t = {t_prev:.6g}: {out}"
+            rec.end(t_prev, y_prev)
             break
         t_now, y, hit = out
         if not np.all(np.isfinite(y)):
             outcome, message, hit = Outcome.DIVERGED, f"non-finite state at t = {t_now:.6g}", False
+            rec.end(t_prev, y_prev)
             break
         steps += 1
+        y_prev = y
         rec.step(t_prev, t_now, y, interpolate, stopped=hit)
         if keep_steps:
             steps_t.append(t_now)

@@ -74,6 +74,7 @@ class Recorder:
         self.ts: list[float] = []
         self.ys: list[np.ndarray] = []
         self.every_step = self.t_eval is None and max_points is None
+        self.m = np.size(x0)
         if self.t_eval is None or (self.t_eval.size and self.t_eval[0] <= 0.0):
             self.ts.append(0.0)
             self.ys.append(np.array(x0, dtype=float))
@@ -110,10 +111,20 @@ class Recorder:
             self.ys.append(self._pending[1])
             self._pending = None
             if len(self.ts) >= self.max_points:
+                newest = (self.ts[-1], self.ys[-1])
                 keep = list(range(0, len(self.ts), 2))
                 self.ts = [self.ts[k] for k in keep]
                 self.ys = [self.ys[k] for k in keep]
                 self.stride *= 2
+                if self.ts[-1] < newest[0]:  # dropped: kept until a later step replaces it
+                    self._pending = newest
+
+    def end(self, t: float, y: np.ndarray) -> None:
+        """The run stopped early (a failure) at t with its last good state y: kept as the
+        stop time's sample when ``t_eval`` is given (the other modes hold it already)."""
+        if self.t_eval is not None and (not self.ts or self.ts[-1] < t):
+            self.ts.append(float(t))
+            self.ys.append(np.asarray(y, dtype=float))
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(t (T,), y (T, m)) with the last state always included."""
@@ -121,5 +132,6 @@ class Recorder:
             self.ts.append(self._pending[0])
             self.ys.append(self._pending[1])
             self._pending = None
-        m = self.ys[0].size if self.ys else 0
-        return np.asarray(self.ts, dtype=float), np.asarray(self.ys, dtype=float).reshape(-1, m)
+        return np.asarray(self.ts, dtype=float), np.asarray(self.ys, dtype=float).reshape(
+            -1, self.m
+        )

@@ -89,15 +89,17 @@ class ScipyBackend(Backend):
         steps, contact, contact_time, message = 0, None, None, ""
         outcome = Outcome.REACHED_END
         while ode.status == "running":
-            t_old = ode.t
+            t_old, y_old = ode.t, ode.y.copy()
             step_message = ode.step()
             if ode.status == "failed":
                 outcome = Outcome.SOLVER_FAILED
                 message = f"solver failed at t = {ode.t:.6g}: {step_message}"
+                rec.end(t_old, y_old)
                 break
             steps += 1
             if not np.all(np.isfinite(ode.y)):
                 outcome, message = Outcome.DIVERGED, f"non-finite state at t = {ode.t:.6g}"
+                rec.end(t_old, y_old)
                 break
             dense = ode.dense_output()
             # Collision and boundary check on this step (never integrate through one).
