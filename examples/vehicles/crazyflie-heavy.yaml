@@ -1,4 +1,4 @@
-# A Crazyflie carrying a 15 g payload: RotorPy 3.0.0's crazyflie_params.py
+# A Crazyflie carrying a 15 g payload: RotorPy 3.0.0's rotorpy/vehicles/crazyflie_params.py
 # (uavland.plants.quadrotor_params.CRAZYFLIE) with mass 0.045 kg in place of 0.03 kg, the
 # inertia and everything else unchanged. Thrust/weight 1.30 (the shipped Crazyflie: 1.95).
 #
