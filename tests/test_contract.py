@@ -86,6 +86,17 @@ def test_every_back_end_returns_one_output_type_with_one_dense_form(paper, solve
             assert np.all(np.abs(x - out.y[-2]) <= (1e-14 * np.abs(x) if exact else bound))
 
 
+def test_integrate_keywords_mean_their_save_at(paper):
+    """integrate(t_eval=..., max_points=...) stores what the same SaveAt stores, bit for bit."""
+    law, x0 = get_law("exact"), paper.initial_state()
+    for keywords in ({"t_eval": np.linspace(0.0, 5.0, 6)}, {"max_points": 4}):
+        by_keyword = integrate(x0, paper.params, law, 5.0, **keywords)
+        by_save = integrate(x0, paper.params, law, 5.0, save=SaveAt(**keywords))
+        np.testing.assert_array_equal(by_keyword.t, by_save.t)
+        np.testing.assert_array_equal(by_keyword.y, by_save.y)
+    assert by_keyword.t.size <= 4
+
+
 def test_result_is_frozen(paper):
     r = uavland.simulate(paper, t_end=5.0)
     with pytest.raises(dataclasses.FrozenInstanceError):
