@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from uavland.flight.plan import PlanTrajectory, SampledPlan
+from uavland.plants.quadrotor_params import ROTORPY_MODULES
 from uavland.scenario.vehicle_file import is_parameter_file, read_quad_params
 
 __all__ = [
@@ -43,12 +44,7 @@ INSTALL_HINT = 'uavland fly needs RotorPy: pip install "uavland[quadrotor]"'
 
 # Name -> RotorPy module holding ``quad_params``; thrust-to-weight of each (4 k_eta w_max^2 / m g,
 # computed from the shipped sets of rotorpy 3.0.0): 1.95, 3.61, 10.2, 2.04.
-VEHICLES = {
-    "crazyflie": "rotorpy.vehicles.crazyflie_params",
-    "crazyflie-brushless": "rotorpy.vehicles.crazyfliebrushless_params",
-    "hummingbird": "rotorpy.vehicles.hummingbird_params",
-    "px4-sih": "rotorpy.vehicles.px4_sihsim_quadx_params",
-}
+VEHICLES = ROTORPY_MODULES
 
 
 class RotorPyMissing(ImportError):

@@ -48,6 +48,7 @@ __all__ = [
     "HUMMINGBIRD",
     "PX4_SIH",
     "QUAD_PARAMS",
+    "ROTORPY_MODULES",
     "quad_params",
     "force_to_wrench",
 ]
@@ -197,12 +198,19 @@ PX4_SIH = {
     "motor_noise_std": 0.0,
 }
 
-# The names of uavland.flight.quadrotor.VEHICLES -> the parameter set.
+# The shipped vehicles by name (the one list: plant.uav.vehicle, uavland fly --vehicle) -> the
+# parameter set, and the RotorPy module each is copied from (what `uavland fly` loads).
 QUAD_PARAMS = {
     "crazyflie": CRAZYFLIE,
     "crazyflie-brushless": CRAZYFLIE_BRUSHLESS,
     "hummingbird": HUMMINGBIRD,
     "px4-sih": PX4_SIH,
+}
+ROTORPY_MODULES = {
+    "crazyflie": "rotorpy.vehicles.crazyflie_params",
+    "crazyflie-brushless": "rotorpy.vehicles.crazyfliebrushless_params",
+    "hummingbird": "rotorpy.vehicles.hummingbird_params",
+    "px4-sih": "rotorpy.vehicles.px4_sihsim_quadx_params",
 }
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from uavland.fileformat import FieldError, suggest
-from uavland.plants.quadrotor_params import force_to_wrench
+from uavland.plants.quadrotor_params import QUAD_PARAMS, force_to_wrench
 from uavland.scenario.numbers import Positive
 from uavland.scenario.vehicle_file import (
     check_quad_params,
@@ -35,7 +35,7 @@ from uavland.scenario.vehicle_file import (
 
 __all__ = ["Plant", "UavPlant", "VehicleParams", "PlatformPlant", "CarLimits", "VEHICLES"]
 
-VEHICLES = ("crazyflie", "crazyflie-brushless", "hummingbird", "px4-sih")
+VEHICLES = tuple(QUAD_PARAMS)  # the shipped names
 _FIELD = "plant.uav.vehicle"
 
 
