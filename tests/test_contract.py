@@ -84,6 +84,12 @@ def test_every_back_end_returns_one_output_type_with_one_dense_form(paper, solve
             bound = 1e-8 * np.abs(out.y[-2]) + 1e-10  # simulate's default rtol, atol
             exact = save.every_step
             assert np.all(np.abs(x - out.y[-2]) <= (1e-14 * np.abs(x) if exact else bound))
+            # scipy's OdeSolution form: one time gives (m,), K times (m, K), a column each
+            m = 12 * paper.n
+            assert np.shape(out.dense(out.t[-2])) == (m,)
+            both = np.asarray(out.dense(out.t[-3:-1]))
+            assert both.shape == (m, 2)
+            np.testing.assert_allclose(both[:, 1], x, rtol=1e-15, atol=0.0)
 
 
 def test_integrate_keywords_mean_their_save_at(paper):
@@ -259,3 +265,55 @@ def test_hermite_dense_error_meets_its_bound_on_a_sine(with_second):
         errors.append(error)
     order = 6 if with_second else 4
     assert errors[0] / errors[1] >= 0.7 * 2**order
+
+
+def test_recorder_end_adds_the_stop_time_once():
+    """A run that fails at t keeps its last good state as the stop time's sample, unless t is
+    the last sample's time already (no time twice); only with t_eval (the other modes hold
+    every state they were given)."""
+    from uavland.solvers.recorder import Recorder
+
+    def fed(save, steps, t_end):
+        rec = Recorder(np.zeros(3), save)
+        t_old = 0.0
+        for t_new in steps:
+            rec.step(t_old, t_new, np.full(3, t_new), lambda ts: np.outer(ts, np.ones(3)))
+            t_old = t_new
+        rec.end(t_end, np.full(3, t_end))
+        return rec.arrays()
+
+    t_eval = SaveAt(t_eval=[1.0, 2.0, 3.0, 9.0])
+    t, y = fed(t_eval, [1.0, 2.0, 3.0], 3.0)  # stopped at the last sample's time
+    np.testing.assert_array_equal(t, [1.0, 2.0, 3.0])
+    t, y = fed(t_eval, [1.0, 2.0, 3.0, 4.0], 3.5)  # stopped between two samples
+    np.testing.assert_array_equal(t, [1.0, 2.0, 3.0, 3.5])
+    np.testing.assert_array_equal(y[-1], np.full(3, 3.5))
+    t, _ = fed(SaveAt(), [1.0, 2.0], 2.0)  # every step kept: nothing added
+    np.testing.assert_array_equal(t, [0.0, 1.0, 2.0])
+
+
+@pytest.mark.parametrize("solver", ["cvode", "radau", "bdf", "radau-jit"])
+def test_t_eval_gives_exactly_its_times_and_the_contact_time(solver):
+    """With t_eval a run's samples are the t_eval times it reaches, plus the contact time when
+    it stops at a contact: its last sample is the state just before the touch (the same as the
+    run that keeps every step); a run that reaches t_end adds no time of its own."""
+    from conftest import COLLIDE
+
+    from uavland.model.contact import min_gap
+
+    sc = uavland.Scenario.from_yaml(COLLIDE)
+    full = uavland.simulate(sc, solver=solver)
+    assert full.status is uavland.Status.COLLISION and full.t[-1] == full.contact_time
+    before = np.linspace(0.0, full.contact_time, 5)[:-1]
+    times = np.append(before, full.contact_time + 1.0)  # the last one is never reached
+    r = uavland.simulate(sc, solver=solver, t_eval=times)
+    assert r.status is uavland.Status.COLLISION and r.contact_time == full.contact_time
+    np.testing.assert_array_equal(r.t, np.append(before, full.contact_time))
+    np.testing.assert_allclose(r.y[-1], full.y[-1], rtol=1e-12, atol=1e-12)
+    assert abs(min_gap(full.y[-1], sc.params)) <= 1e-6  # at the touch (the numpy gap: rounding)
+    # each step's state is the dense solution at its time (no step's state replaced)
+    steps = uavland.simulate(sc, solver=solver, t_eval=full.t[1:-1])
+    np.testing.assert_allclose(steps.y[:-1], full.y[1:-1], rtol=1e-9, atol=1e-9)
+    early = uavland.simulate(sc, solver=solver, t_end=0.5 * full.contact_time, t_eval=before[:2])
+    assert early.status.ok and early.message.startswith("reached t_end")
+    np.testing.assert_array_equal(early.t, before[:2])

@@ -236,6 +236,29 @@ def test_cvode_failure_before_the_first_t_eval_time_is_solver_failed(paper):
     assert r.t.size == 1 and 0.0 <= r.t[0] < 5.0 and np.all(np.isfinite(r.y))
 
 
+@pytest.mark.parametrize("solver", ["radau", "bdf", "lsoda"])
+def test_a_scipy_stepper_that_fails_keeps_its_t_eval_samples_and_its_last_good_state(solver):
+    """A user law that turns NaN below z = 70 (at about 0.5 s), t_eval times on both sides:
+    the scipy steppers (Radau and BDF fail, LSODA steps to a non-finite state) keep the times
+    reached and end with the last good state at the stop time, SOLVER_FAILED."""
+
+    class Broken(ExactGradientLaw):
+        name = "broken-t-eval"
+
+        def force(self, x, params):
+            f = super().force(x, params)
+            return f * np.nan if x[2] < 70.0 else f
+
+    sc = one_pair((100, 100, 75), (0, 0, -10))
+    r = uavland.simulate(sc, t_end=5.0, law=Broken(), solver=solver, t_eval=[0.1, 0.2, 0.3, 4.0])
+    assert r.status is uavland.Status.SOLVER_FAILED, r.message
+    np.testing.assert_array_equal(r.t[:3], [0.1, 0.2, 0.3])
+    assert r.t.size == 4 and 0.3 < r.t[3] < 4.0
+    stop = float(r.message.split("at t = ")[1].split(":")[0])
+    assert r.t[3] <= stop  # the last good state is that of the failed step's start
+    assert np.all(np.isfinite(r.y)) and r.y[3, 2] >= 70.0 - 1e-9
+
+
 def test_one_call_run_cuts_before_a_non_finite_state():
     """The one-call drivers' run dict: a non-finite row ends the run before it, as DIVERGED
     with its time, and no contact (the touch flag dropped); a failure keeps the samples."""
