@@ -314,6 +314,48 @@ def test_t_eval_gives_exactly_its_times_and_the_contact_time(solver):
     # each step's state is the dense solution at its time (no step's state replaced)
     steps = uavland.simulate(sc, solver=solver, t_eval=full.t[1:-1])
     np.testing.assert_allclose(steps.y[:-1], full.y[1:-1], rtol=1e-9, atol=1e-9)
+    # no t_eval time before the contact: the contact time is the one sample
+    late = uavland.simulate(sc, solver=solver, t_eval=[full.contact_time + 1.0])
+    np.testing.assert_array_equal(late.t, [full.contact_time])
+    np.testing.assert_allclose(late.y[-1], full.y[-1], rtol=1e-12, atol=1e-12)
     early = uavland.simulate(sc, solver=solver, t_end=0.5 * full.contact_time, t_eval=before[:2])
     assert early.status.ok and early.message.startswith("reached t_end")
     np.testing.assert_array_equal(early.t, before[:2])
+
+
+def test_just_before_contact_steps_back_1_2_4_ulps():
+    """A state whose gap is exactly 0 is replaced by the latest one tried 1, 2, 4, ... ulps of
+    t_hit earlier whose gap is not; none before t_lo; a non-zero gap is kept as it is."""
+    from uavland.solvers.base import just_before_contact
+
+    t_hit = 10.0
+    ulp = np.spacing(t_hit)
+
+    def state_at(t):
+        return np.array([t])
+
+    def gap(x):  # exactly zero less than 4 ulps before t_hit
+        return 0.0 if x[0] > t_hit - 4 * ulp else t_hit - x[0]
+
+    t, x = just_before_contact(t_hit, state_at(t_hit), 0.0, state_at, gap)
+    assert t == t_hit - 4 * ulp and x[0] == t  # tried 1, 2, then 4 ulps back
+    t, x = just_before_contact(t_hit, state_at(t_hit), t_hit - 2 * ulp, state_at, gap)
+    assert t == t_hit - 2 * ulp  # 4 ulps back is before t_lo: the last one tried
+    t, x = just_before_contact(t_hit, np.array([3.0]), 0.0, state_at, lambda x: 1e-3)
+    assert t == t_hit and x[0] == 3.0
+
+
+def test_step_loop_ends_diverged_at_a_non_finite_state():
+    """CVODE's step loop (Python side): a step to a non-finite state ends the run DIVERGED at
+    the last finite step, never as a contact, also when CVODE reports its root there."""
+    from uavland.solvers.cvode_krylov import step_loop
+
+    for root_flag in (False, True):
+        steps = iter(
+            [(1.0, np.array([1.0, 2.0]), False), (2.0, np.array([np.nan, 2.0]), root_flag)]
+        )
+        run = step_loop(np.zeros(2), 10.0, SaveAt(), None, lambda steps=steps: next(steps), None)
+        assert run["outcome"] is Outcome.DIVERGED and run["hit"] is False
+        assert run["message"] == "non-finite state at t = 2" and run["steps"] == 1
+        np.testing.assert_array_equal(run["t"], [0.0, 1.0])
+        np.testing.assert_array_equal(run["steps_t"], [0.0, 1.0])
