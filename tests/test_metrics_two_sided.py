@@ -219,3 +219,28 @@ def test_landing_criteria_reject_non_positive(field, value):
     with pytest.raises(ValueError, match=f"landing.{field}"):
         LandingCriteria(**{field: value})
     LandingCriteria(**{field: 1e-6})  # a small positive tolerance is fine
+
+
+def test_touchdown_from_beside_the_platform_is_refined_between_samples():
+    """The UAV swings from level with the platform's centre (10 m out) over onto its top cap:
+    the centre distance R(t) = 5.05 + 4.95 (1 - t)^4 at the polar angle (pi / 2) (1 - t). The
+    surface gap R - 5 meets position_tol (0.1) at t* = 1 - (0.05 / 4.95)^(1/4), on the cap
+    (angle below 60 deg), between the samples at 0 and 1 (the first sample on the cap)."""
+    reach, lift = sum(RADII), np.array([0.0, 0.0, sum(RADII)])
+
+    def swing(t):
+        s = min(t, 1.0)  # at rest on the cap after t = 1
+        r, dr = 5.05 + 4.95 * (1 - s) ** 4, -4 * 4.95 * (1 - s) ** 3 * (t <= 1.0)
+        th, dth = 0.5 * math.pi * (1 - s), -0.5 * math.pi * (t <= 1.0)
+        way = np.array([math.sin(th), 0.0, math.cos(th)])
+        turn = np.array([math.cos(th), 0.0, -math.sin(th)])  # d way / d th
+        return r * way - lift, dr * way + r * dth * turn
+
+    t_star = 1.0 - (0.05 / 4.95) ** 0.25
+    r = synthetic_result([0.0, 1.0, 2.0], lambda t: offset_state(t, [swing]))
+    p = compute_metrics(r).pairs[0]
+    assert p.touchdown_time == pytest.approx(t_star, rel=0, abs=1e-8)
+    rel, vel = swing(t_star)
+    assert np.linalg.norm(rel + lift) - reach == pytest.approx(0.1, abs=1e-8)
+    assert p.touchdown_speed == pytest.approx(np.linalg.norm(vel), rel=1e-6)
+    assert p.hard_landing  # about 8 m/s across the cap, over hard_landing_speed (1 m/s)
