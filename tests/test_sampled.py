@@ -326,6 +326,78 @@ def test_thinned_run_has_the_metrics_of_the_fully_recorded_one(soft, tmp_path):
         assert mine == pytest.approx(theirs, rel=1e-9, abs=1e-9)
 
 
+# -- the tracked landing and touchdown at the first samples ----------------------------------
+def _resting(height, velocity):
+    """One pair at 50 Hz: the platform (radius 4) resting on its target at (50, 50, 10), the
+    UAV (radius 1) ``height`` m above its landing point moving at ``velocity``; no drag, so
+    over a sample interval the relative motion is the quadratic of the held commands."""
+    return uavland.Scenario(
+        name="resting",
+        workspace=(100, 100, 60),
+        pairs=[
+            {
+                "uav": {"position": (50, 50, 15 + height), "velocity": velocity, "radius": 1},
+                "platform": {"position": (50, 50, 10), "radius": 4},
+                "target": {"position": (50, 50, 10)},
+            }
+        ],
+        gains={"delta_platform": [10.0, 10.0, 10.0]},
+        control={"rate": 50},
+    )
+
+
+def _relative_motion(r):
+    """(p(t), v(t)) of UAV 0 relative to platform 0 over the first sample interval: the
+    initial state under the commands applied from t = 0 (r.accel[0])."""
+    s = unpack(r.y[0])
+    p0, w0 = s.uav_pos[0] - s.platform_pos[0], s.uav_vel[0] - s.platform_vel[0]
+    a = r.accel[0, 0] - r.accel[0, 1]
+    return lambda t: p0 + w0 * t + 0.5 * a * t * t, lambda t: w0 + a * t
+
+
+def test_tracked_touchdown_at_the_start_and_landing_in_the_first_interval():
+    """At its landing point moving at 0.06 m/s (over speed_tol 0.05): touched down at t = 0 at
+    that speed; landed once the relative speed falls to speed_tol, inside [0, h]."""
+    r = uavland.simulate(_resting(0.0, (0.06, 0.0, 0.0)), t_end=0.1)
+    crit = r.landing
+    p = r.metrics.pairs[0]
+    assert p.touchdown_time == r.t[0] == 0.0
+    assert p.touchdown_speed == pytest.approx(0.06, rel=1e-12) and p.hard_landing is False
+    _, vel = _relative_motion(r)
+    t_land = brentq(lambda t: np.linalg.norm(vel(t)) - crit.speed_tol, 0.0, 1 / 50, xtol=1e-14)
+    assert p.landed and p.landing_time == pytest.approx(t_land, rel=0, abs=1e-8)
+    assert 0 < p.landing_time < 1 / 50
+
+
+def test_tracked_touchdown_inside_the_first_interval_is_refined_there():
+    """0.11 m above (gap 0.11 > position_tol 0.1), descending at 1 m/s: the gap meets the
+    tolerance inside the first interval, located on the exact relative motion."""
+    r = uavland.simulate(_resting(0.11, (0.0, 0.0, -1.0)), t_end=0.1)
+    pos, vel = _relative_motion(r)
+    reach, tol = 5.0, r.landing.position_tol
+    t_touch = brentq(lambda t: np.linalg.norm(pos(t)) - reach - tol, 0.0, 1 / 50, xtol=1e-14)
+    assert 0 < t_touch < 1 / 50
+    p = r.metrics.pairs[0]
+    assert p.touchdown_time == pytest.approx(t_touch, rel=0, abs=1e-8)
+    assert p.touchdown_speed == pytest.approx(np.linalg.norm(vel(t_touch)), rel=1e-6)
+
+
+def test_without_saturate_the_commands_pass_over_the_vehicle_limits(soft):
+    """saturate: false (the default) sends the law's command unclipped, whatever the
+    vehicles' max_accel; the envelope reports the excess."""
+    data = soft.model_dump()
+    data["vehicles"] = {"uav": "px4-1kg", "platform": "jackal"}
+    s = uavland.Scenario.model_validate(data)
+    r = uavland.simulate(s, t_end=0.1, rate=50)
+    cmd = uavland.Controller(s).command(*unpack(s.initial_state()))
+    np.testing.assert_array_equal(r.accel[0], np.concatenate([cmd.uav_acc, cmd.platform_acc]))
+    n, limits = s.n, s.vehicles
+    acc = np.linalg.norm(r.accel[0], axis=-1)
+    assert acc[:n].min() > limits.uav.max_accel and acc[n:].min() > limits.platform.max_accel
+    assert r.status is uavland.Status.ENVELOPE_EXCEEDED
+    assert all(p.uav_time_over_accel > 0 for p in r.metrics.pairs)
+
+
 # -- a delay that is not a whole number of samples --------------------------------------------
 def test_fractional_delay_uses_the_state_measured_delay_earlier(soft):
     h, delay = 1 / 50, 0.03  # 1.5 samples
