@@ -99,10 +99,21 @@ def test_hard_touchdown_stops_at_the_deck_plane_between_samples():
     assert "touched down hard" in r.message
     p = r.metrics.pairs[0]
     assert p.touchdown_kind == "hard" and not p.landed and p.hard_landing
+    assert p.touchdown_deck_quiescent and "deck quiescent" in r.message  # the descent waited
     t = r.t_final
     assert t == pytest.approx(p.touchdown_time, abs=1e-12)
     assert abs(t * 7.0 - round(t * 7.0)) > 1e-6  # not a sample time
     assert abs(_deck_gap(r.y[-1])) <= 1e-9 * (1.0 + abs(r.y[-1][2]))
+
+
+def test_a_hard_touchdown_on_a_deck_that_is_not_quiescent_says_it_was_moving():
+    # falling at 3 m/s from 0.2 m onto a deck whose creep exceeds a 1e-9 m/s heave limit
+    never = {"roll": 2.5, "pitch": 1.5, "heave_rate": 1e-9}
+    r = uavland.simulate(_drop(height=0.2, velocity=(0, 0, -3.0), quiescent=never))
+    assert r.status is Status.HARD_LANDING, r.message
+    p = r.metrics.pairs[0]
+    assert p.touchdown_kind == "hard" and p.touchdown_deck_quiescent is False
+    assert "deck moving" in r.message and "quiescent" not in r.message
 
 
 def test_meeting_the_plane_beside_the_deck_is_a_missed_deck():
