@@ -8,6 +8,7 @@ RotorPy is tests/test_quadrotor_plant.py's.
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from pathlib import Path
@@ -117,6 +118,31 @@ def test_a_quadrotor_that_flips_is_a_named_failure(monkeypatch):
     assert r.status is Status.PLANT_FAILED, r.message
     assert "uav 0 (crazyflie) flipped" in r.message and r.t_final < 0.1
     assert np.all(np.isfinite(r.y))
+
+
+def test_the_failure_names_the_quadrotor_that_flipped(monkeypatch):
+    """Two pairs, only the second UAV started upside down: the failure names uav 1."""
+    from uavland.plants import quadrotor as quad
+
+    level = quad.hover_state
+
+    def second_upside_down(params, x, v=(0.0, 0.0, 0.0), yaw=0.0):
+        s = level(params, x, v, yaw)
+        if x[0] > 55.0:  # the second pair's UAV
+            s[quad.S_Q : quad.S_Q + 4] = (1.0, 0.0, 0.0, 0.0)
+        return s
+
+    monkeypatch.setattr(quad, "hover_state", second_upside_down)
+    data = _drop().model_dump()
+    second = copy.deepcopy(data["pairs"][0])
+    for body in ("uav", "platform", "target"):
+        x, y, z = second[body]["position"]
+        second[body]["position"] = (x + 10.0, y, z)
+    data["pairs"].append(second)
+    data["plant"] = {"uav": {"model": "quadrotor"}}
+    r = uavland.simulate(uavland.Scenario.model_validate(data))
+    assert r.status is Status.PLANT_FAILED, r.message
+    assert r.message.startswith("uav 1 (crazyflie) flipped"), r.message
 
 
 def test_a_quadrotor_lands_on_a_resting_deck():
