@@ -16,7 +16,7 @@ import uavland
 from uavland import cli
 from uavland.model import control as law_module
 from uavland.model.state import unpack
-from uavland.solvers.sampled import SAMPLED_MAX_POINTS
+from uavland.solvers.sampled import SAMPLED_MAX_POINTS, recorded_rows
 from uavland.solvers.sampled_loop import propagate
 
 
@@ -250,6 +250,11 @@ def test_max_points_keeps_every_mth_sample_of_the_same_run(soft):
     np.testing.assert_array_equal(full.t[rows], thin.t)
     np.testing.assert_array_equal(full.y[rows], thin.y)
     np.testing.assert_array_equal(full.accel[rows[:-1]], thin.accel[:-1])
+    # which rows: the first head samples one by one, then every stride-th to the end
+    head, stride = recorded_rows(1000, 101)
+    assert head == 50 and stride > 1
+    kept = np.concatenate([np.arange(head), np.arange(head, 1000, stride)])
+    np.testing.assert_array_equal(rows[:-1], kept)
 
 
 def test_lyapunov_rate_of_a_sampled_run_is_the_true_right_derivative(soft, tmp_path):
