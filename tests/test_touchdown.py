@@ -18,6 +18,7 @@ from uavland import Status
 from uavland.plants.route import route_track
 from uavland.plants.ship import ship_track
 from uavland.scenario import builtins as scenarios
+from uavland.solvers.touchdown import LANDED
 
 RATE = 50.0
 
@@ -262,3 +263,6 @@ def test_a_saved_touchdown_run_loads_with_its_touchdowns(tmp_path):
         b.touchdown_offset,
     )
     assert loaded.status is r.status
+    # each pair's phase at the end: held on its deck after the soft touchdown, saved and loaded
+    np.testing.assert_array_equal(r.sample_summary.phases, [LANDED])
+    np.testing.assert_array_equal(loaded.sample_summary.phases, [LANDED])
