@@ -145,6 +145,17 @@ def test_the_failure_names_the_quadrotor_that_flipped(monkeypatch):
     assert r.message.startswith("uav 1 (crazyflie) flipped"), r.message
 
 
+def test_a_car_at_rest_starts_headed_for_its_target():
+    # the target 20 m back along x and 20 m along y from the car: heading 135 deg
+    data = _drop().model_dump()
+    data["pairs"][0]["target"]["position"] = (30.0, 70.0, 5.0)
+    data["plant"] = {"platform": {"model": "car"}}
+    r = uavland.simulate(uavland.Scenario.model_validate(data), t_end=0.1)
+    steer, speed, heading = r.plant_rows[0, r.n, :3]  # the car's row at t = 0
+    assert (steer, speed) == (0.0, 0.0)
+    assert heading == pytest.approx(math.radians(135.0), rel=1e-12)
+
+
 def test_a_quadrotor_lands_on_a_resting_deck():
     r = uavland.simulate(_drop().with_updates(plant={"uav": {"model": "quadrotor"}}))
     assert r.status is Status.LANDED, r.message
