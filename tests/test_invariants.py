@@ -83,3 +83,28 @@ def test_printed_law_with_weak_vertical_damping_fails_the_invariant(paper):
     assert rise > 5e-12 * r.lyapunov[0], rise  # measured 1.0e-11 L(0)
     with pytest.raises(AssertionError, match="L rose"):
         assert_lyapunov_never_rises(r.lyapunov, rise)
+
+
+def test_the_numpy_diagnostics_and_the_kernels_agree(sideways_runs):
+    """evaluate_trajectory's two paths on the same states: the numpy loop (the reference, as a
+    law without kernels gets) and the compiled kernels, which also give the commanded
+    acceleration (uavland.model.control.accelerations's, to rounding)."""
+    from uavland.analysis.metrics import evaluate_trajectory
+    from uavland.model.control import accelerations
+
+    r = sideways_runs["exact"]
+    y, params, law = r.y[:: max(1, r.t.size // 8)], r.scenario.params, ExactGradientLaw()
+    loop = evaluate_trajectory(y, params, law, compiled=False)
+    kernels = evaluate_trajectory(y, params, law)
+    scale = float(np.max(loop.lyapunov))
+    np.testing.assert_allclose(
+        sum(loop.breakdown.values()), loop.lyapunov, rtol=0, atol=1e-12 * scale
+    )
+    assert loop.breakdown.keys() == kernels.breakdown.keys()
+    for key, part in loop.breakdown.items():
+        np.testing.assert_allclose(kernels.breakdown[key], part, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(kernels.lyapunov, loop.lyapunov, rtol=0, atol=1e-12 * scale)
+    assert loop.accel is None and kernels.accel is not None
+    expected = np.stack([accelerations(x, params, law) for x in y])
+    accel_scale = float(np.max(np.abs(expected)))
+    np.testing.assert_allclose(kernels.accel, expected, rtol=0, atol=1e-12 * accel_scale)
