@@ -157,6 +157,19 @@ def test_decentralised_with_perfect_links_is_the_centralised_law():
     assert central.message.split(";")[0] == perfect.message.split(";")[0]
 
 
+def test_perfect_links_under_a_fractional_delay_are_the_centralised_law():
+    """Half a sample of delay: nothing is measured at t = 0, the first command (from the state
+    at t_1 - delay) arrives at t_1; through perfect links the run is the centralised one."""
+    control = {"rate": 50, "saturate": True, "delay": 0.01}
+    central = uavland.simulate(head_on(t_end=0.5, control=control))
+    links = {"range": float("inf"), "latency": 0.0, "loss": 0.0}
+    perfect = uavland.simulate(head_on(t_end=0.5, control=control, communication=links))
+    assert central.scenario.control.delay_fraction == pytest.approx(0.5)
+    assert np.all(central.accel[0] == 0) and np.all(np.any(central.accel[1] != 0, axis=-1))
+    assert np.array_equal(central.accel, perfect.accel)
+    assert np.array_equal(central.y, perfect.y)
+
+
 def test_decentralised_per_vehicle_filter_with_perfect_links_is_the_centralised_filter():
     safety = {"a1": 1.0, "a2": 1.0, "mode": "per_vehicle"}
     central = uavland.simulate(head_on(t_end=2.0, safety=safety))
