@@ -156,6 +156,25 @@ def test_a_car_at_rest_starts_headed_for_its_target():
     assert heading == pytest.approx(math.radians(135.0), rel=1e-12)
 
 
+def test_a_car_at_its_top_speed_is_not_over_the_speed_limit():
+    """A Jackal car (top speed 2 m/s, the jackal preset's max_speed) driving to a target 40 m
+    away cruises at exactly its top speed: at the limit, never over it."""
+    data = _drop().model_dump()
+    data["pairs"][0]["target"]["position"] = (90.0, 50.0, 5.0)
+    data["plant"] = {"platform": {"model": "car"}}
+    data["vehicles"] = {"platform": "jackal"}
+    data["control"] = {"rate": 50, "saturate": True}
+    s = uavland.Scenario.model_validate(data)
+    limit = s.vehicles.platform.max_speed
+    assert s.plant.platform.car.max_speed == limit
+    r = uavland.simulate(s, t_end=20.0)
+    speed = r.plant_rows[:, r.n, 1]
+    assert np.count_nonzero(speed == limit) > 100  # cruising at the limit
+    p = r.metrics.pairs[0]
+    assert p.platform_peak_speed == pytest.approx(limit, rel=1e-12)
+    assert p.platform_time_over_speed == 0.0 and r.metrics.envelope_ok
+
+
 def test_a_quadrotor_lands_on_a_resting_deck():
     r = uavland.simulate(_drop().with_updates(plant={"uav": {"model": "quadrotor"}}))
     assert r.status is Status.LANDED, r.message
