@@ -244,3 +244,13 @@ def test_touchdown_from_beside_the_platform_is_refined_between_samples():
     assert np.linalg.norm(rel + lift) - reach == pytest.approx(0.1, abs=1e-8)
     assert p.touchdown_speed == pytest.approx(np.linalg.norm(vel), rel=1e-6)
     assert p.hard_landing  # about 8 m/s across the cap, over hard_landing_speed (1 m/s)
+
+
+def test_a_relative_speed_equal_to_speed_tol_is_landed():
+    """The tolerances are inclusive (|v_rel| <= speed_tol): the UAV slides through its landing
+    point at exactly speed_tol (0.05 m/s), within 0.075 m of it at every sample."""
+    slide = along_x(lambda t: 0.05 * (t - 5.0), lambda t: 0.05)
+    r = synthetic_result(np.linspace(3.5, 6.5, 7), lambda t: offset_state(t, [slide]))
+    p = compute_metrics(r).pairs[0]
+    assert p.final_relative_speed == LandingCriteria().speed_tol
+    assert p.landed and p.landing_time == 3.5  # landed at every sample
