@@ -14,6 +14,7 @@ from scipy.optimize import brentq
 
 import uavland
 from uavland import cli
+from uavland.analysis.feasibility import time_over
 from uavland.model import control as law_module
 from uavland.model.state import unpack
 from uavland.solvers.sampled import SAMPLED_MAX_POINTS, recorded_rows
@@ -400,7 +401,20 @@ def test_without_saturate_the_commands_pass_over_the_vehicle_limits(soft):
     acc = np.linalg.norm(r.accel[0], axis=-1)
     assert acc[:n].min() > limits.uav.max_accel and acc[n:].min() > limits.platform.max_accel
     assert r.status is uavland.Status.ENVELOPE_EXCEEDED
-    assert all(p.uav_time_over_accel > 0 for p in r.metrics.pairs)
+    # the time over each limit, every sample recorded here: speeds linear between samples,
+    # commands held over each interval (feasibility.time_over on the rows)
+    speed = {"uav": np.linalg.norm(r.uav_vel, axis=-1)}
+    speed["platform"] = np.linalg.norm(r.platform_vel, axis=-1)
+    accel = {"uav": np.linalg.norm(r.accel[:, :n], axis=-1)}
+    accel["platform"] = np.linalg.norm(r.accel[:, n:], axis=-1)
+    for body in ("uav", "platform"):
+        limit = getattr(limits, body)
+        over_speed = time_over(r.t, speed[body], limit.max_speed)
+        over_accel = time_over(r.t, accel[body], limit.max_accel, hold=True)
+        assert over_speed.min() > 0 and over_accel.min() > 0
+        for i, p in enumerate(r.metrics.pairs):
+            assert getattr(p, f"{body}_time_over_speed") == pytest.approx(over_speed[i], rel=1e-9)
+            assert getattr(p, f"{body}_time_over_accel") == pytest.approx(over_accel[i], rel=1e-9)
 
 
 # -- a delay that is not a whole number of samples --------------------------------------------
