@@ -1,0 +1,211 @@
+"""The sampled loop's between-sample contact kernels (``solvers/sampled_loop.py``) called
+directly on small constructed states, against closed forms computed here with numpy: the gap
+polynomial's coefficients, the wall gap, and the first crossing of a wall or a pair."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uavland.solvers import sampled_loop as sk
+
+EPS = np.finfo(float).eps
+N = 1  # one pair: UAV body 0 (state x[0:6]), platform body 1 (state x[6:12])
+ETA = np.array([10.0, 8.0, 6.0])  # the workspace [0, eta]
+
+
+def _state(p_uav, v_uav, p_plat, v_plat):
+    x = np.zeros(12 * N)
+    x[0:3], x[3:6], x[6:9], x[9:12] = p_uav, v_uav, p_plat, v_plat
+    return x
+
+
+def _position(x, forcing, kd, b, t):
+    """Body b's position after t of held forcing: p0 + v0 (1 - e^-kt) / k + f (t/k - (1 -
+    e^-kt) / k^2), the double integrator p0 + v0 t + f t^2 / 2 when k = 0."""
+    base = 0 if b == 0 else 6
+    p0, v0, f, k = x[base : base + 3], x[base + 3 : base + 6], forcing[b], kd[b]
+    if k == 0.0:
+        return p0 + v0 * t + 0.5 * f * t * t
+    g = -np.expm1(-k * t) / k
+    return p0 + v0 * g + f * (t - g) / k
+
+
+def _reference_gap(x, forcing, kd, t, b, other, wall, centre, reach):
+    """The gap of ``_gap_at``'s contract: a wall's (a + 3 side) distance minus the radius, else
+    the squared centre distance minus reach^2."""
+    p = _position(x, forcing, kd, b, t)
+    if wall >= 0:
+        a, side = wall % 3, wall // 3
+        return p[a] - reach if side == 0 else ETA[a] - p[a] - reach
+    q = _position(x, forcing, kd, other, t) if other >= 0 else centre
+    return float(np.sum((p - q) ** 2) - reach * reach)
+
+
+def _random_case(rng):
+    x = _state(rng.uniform(2, 5, 3), rng.normal(0, 2, 3), rng.uniform(2, 5, 3), rng.normal(0, 2, 3))
+    forcing = rng.normal(0, 3, (2 * N, 3))
+    return x, forcing
+
+
+CANDIDATES = [(0, -1, w) for w in range(6)] + [(1, -1, 4), (0, -1, -1), (0, 1, -1), (1, 0, -1)]
+
+
+@pytest.mark.parametrize(("b", "other", "wall"), CANDIDATES)
+def test_poly_coefficients_are_the_gap_polynomial_without_drag(b, other, wall):
+    # the docstring: the ascending coefficients of the gap along the interval (kd = 0, exact)
+    rng = np.random.default_rng(11 + 7 * b + 3 * other + wall)
+    kd = np.zeros(2 * N)
+    centre = np.array([3.0, 2.5, 1.0])
+    reach = 0.7
+    for _ in range(5):
+        x, forcing = _random_case(rng)
+        c = sk._poly_coefficients(x, N, forcing, b, other, wall, centre, reach, ETA)
+        assert c.shape == (5,)
+        for t in (0.0, 0.013, 0.1, 0.37, 1.0):
+            want = _reference_gap(x, forcing, kd, t, b, other, wall, centre, reach)
+            got = np.polynomial.polynomial.polyval(t, c)
+            # every term is at most (|p| + |v| t + |f| t^2)^2 + reach^2 in size
+            scale = (np.abs(x).sum() + np.abs(forcing).sum() + np.abs(centre).sum() + 10) ** 2
+            assert abs(got - want) <= 64 * EPS * scale, (t, got, want)
+            if wall >= 0:
+                assert c[3] == 0.0 and c[4] == 0.0  # a wall's gap is a parabola
+
+
+@pytest.mark.parametrize("kd_value", [0.0, 0.004, 0.8])
+@pytest.mark.parametrize("wall", range(6))
+def test_gap_at_a_wall_is_the_distance_to_it_minus_the_radius(wall, kd_value):
+    rng = np.random.default_rng(5 + wall)
+    kd = np.full(2 * N, kd_value)
+    r = 0.3
+    for _ in range(5):
+        x, forcing = _random_case(rng)
+        for b in range(2 * N):
+            for t in (0.0, 0.05, 0.5):
+                got = sk._gap_at(x, N, forcing, kd, t, b, -1, wall, np.zeros(3), r, ETA)
+                want = _reference_gap(x, forcing, kd, t, b, -1, wall, None, r)
+                assert abs(got - want) <= 64 * EPS * (np.abs(x).sum() + np.abs(forcing).sum() + 10)
+
+
+def _wall_crossings(p0, v0, f, r, side, eta_a):
+    """The roots in increasing order of the wall gap's parabola (kd = 0)."""
+    g0 = p0 - r if side == 0 else eta_a - p0 - r
+    s = 1.0 if side == 0 else -1.0
+    roots = np.roots([s * 0.5 * f, s * v0, g0])
+    return np.sort(roots[np.isreal(roots)].real)
+
+
+def _assert_just_before(t, t_star, tau, slope_scale):
+    # bisection to rounding: t is the last time before the root that the gap's rounding
+    # (about eps * scale) can tell from it
+    tol = 64 * EPS * slope_scale + 4 * np.spacing(tau)
+    assert 0.0 <= t <= tau
+    assert abs(t - t_star) <= tol, (t, t_star, tol)
+
+
+@pytest.mark.parametrize("side", [0, 1])
+@pytest.mark.parametrize("a", range(3))
+def test_first_crossing_of_a_wall_approached_head_on(a, side):
+    # a body heading into the wall (and still accelerating towards it): one root in (0, tau)
+    r, tau = 0.25, 0.2
+    toward = -1.0 if side == 0 else 1.0
+    p = np.array([3.0, 3.0, 3.0])
+    p[a] = r + 0.3 if side == 0 else ETA[a] - r - 0.3
+    v = np.zeros(3)
+    v[a] = 2.0 * toward
+    x = _state(p, v, [5.0, 5.0, 3.0], np.zeros(3))
+    forcing = np.zeros((2 * N, 3))
+    forcing[0, a] = 1.5 * toward
+    for kd_value in (0.0, 0.6):
+        kd = np.array([kd_value, 0.0])
+        t = sk._first_crossing(x, N, forcing, kd, tau, 0, -1, a + 3 * side, np.zeros(3), r, ETA)
+        if kd_value == 0.0:
+            t_star = _wall_crossings(p[a], v[a], forcing[0, a], r, side, ETA[a])
+            t_star = t_star[t_star > 0][0]
+        else:  # the closed form's root, to rounding, by bisection on the numpy reference
+            lo, hi = 0.0, tau
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                gap = _reference_gap(x, forcing, kd, mid, 0, -1, a + 3 * side, None, r)
+                lo, hi = (lo, mid) if gap <= 0 else (mid, hi)
+            t_star = lo
+        assert 0.0 < t_star < tau
+        _assert_just_before(t, t_star, tau, (ETA.sum() + 10) / abs(v[a]))
+
+
+@pytest.mark.parametrize("side", [0, 1])
+def test_first_crossing_of_a_wall_grazed_inside_the_interval(side):
+    # heading into the wall but braking hard: the gap dips below 0 and is positive again at
+    # tau, so only the parabola's minimum (a root of its derivative) brackets the contact
+    a, r, tau = 2, 0.25, 0.2
+    toward = -1.0 if side == 0 else 1.0
+    v0, f = 2.0 * toward, -40.0 * toward
+    # the minimum, at t = 0.05, is 0.01 past the wall
+    depth = v0 * v0 / (2 * abs(f))
+    p = np.array([3.0, 3.0, 0.0])
+    p[a] = r + depth - 0.01 if side == 0 else ETA[a] - r - depth + 0.01
+    x = _state(p, [0.0, 0.0, v0], [5.0, 5.0, 3.0], np.zeros(3))
+    forcing = np.zeros((2 * N, 3))
+    forcing[0, a] = f
+    kd = np.zeros(2 * N)
+    wall = a + 3 * side
+    assert _reference_gap(x, forcing, kd, tau, 0, -1, wall, None, r) > 0
+    t = sk._first_crossing(x, N, forcing, kd, tau, 0, -1, wall, np.zeros(3), r, ETA)
+    t_star = _wall_crossings(p[a], v0, f, r, side, ETA[a])[0]
+    assert 0.0 < t_star < 0.05
+    _assert_just_before(t, t_star, tau, (ETA.sum() + 10) / 0.5)
+
+
+def _closest_pair_case():
+    """Two bodies passing each other inside an interval (and apart again at its end), their
+    relative motion driven by both forcings; the first root of |d(t)|^2 - reach^2 by numpy."""
+    x = _state([3.0, 3.0, 3.0], [4.0, 0.0, 0.0], [3.5, 3.0, 3.0], [-3.0, 0.5, 0.0])
+    forcing = np.array([[1.0, 0.0, 0.0], [-2.0, 6.0, 0.0]])
+    reach = 0.1
+    d0 = x[0:3] - x[6:9]
+    dv = x[3:6] - x[9:12]
+    db = 0.5 * (forcing[0] - forcing[1])
+    # |d0 + dv t + db t^2|^2 - reach^2, highest power first for np.roots
+    quartic = [
+        db @ db,
+        2 * dv @ db,
+        dv @ dv + 2 * d0 @ db,
+        2 * d0 @ dv,
+        d0 @ d0 - reach * reach,
+    ]
+    roots = np.roots(quartic)
+    real = np.sort(roots[np.abs(roots.imag) < 1e-9].real)
+    return x, forcing, reach, real[real > 0][0]
+
+
+def test_first_crossing_of_two_bodies_that_touch_and_part_inside_the_interval():
+    x, forcing, reach, t_star = _closest_pair_case()
+    tau = 0.2
+    kd = np.zeros(2 * N)
+    assert 0.0 < t_star < tau
+    assert _reference_gap(x, forcing, kd, tau, 0, 1, -1, None, reach) > 0  # apart again at tau
+    for b, other in ((0, 1), (1, 0)):
+        t = sk._first_crossing(x, N, forcing, kd, tau, b, other, -1, np.zeros(3), reach, ETA)
+        _assert_just_before(t, t_star, tau, 100.0)
+
+
+def test_first_crossing_is_minus_one_when_the_gap_stays_positive():
+    x, forcing, reach, _ = _closest_pair_case()
+    kd = np.zeros(2 * N)
+    # the same two bodies over an interval that ends before they meet
+    t = sk._first_crossing(x, N, forcing, kd, 0.02, 0, 1, -1, np.zeros(3), reach, ETA)
+    assert t == -1.0
+
+
+@pytest.mark.parametrize("junk", [np.nan, 1.0e3])
+def test_first_crossing_reads_no_slot_it_did_not_write(junk):
+    # a freed buffer of the bracket points' size may be handed back by np.empty: fill one with
+    # junk first, so that reading a bracket slot never written would show in the result
+    x, forcing, reach, t_star = _closest_pair_case()
+    tau = 0.2
+    kd = np.zeros(2 * N)
+    for _ in range(3):
+        stale = np.full(sk._BRACKETS + 5, junk)
+        del stale
+        t = sk._first_crossing(x, N, forcing, kd, tau, 0, 1, -1, np.zeros(3), reach, ETA)
+        _assert_just_before(t, t_star, tau, 100.0)
