@@ -134,3 +134,52 @@ def test_sensing_needs_a_sampled_controller():
     data["sensing"] = {}
     with pytest.raises(ValueError, match="sensing: needs a sampled controller"):
         uavland.Scenario.model_validate(data)
+
+
+def test_the_loops_error_sums_are_those_of_the_rebuilt_estimate():
+    """The loop's own error sums (position and velocity error RMS, the NEES while tracking and
+    the count of tracked samples) against the filter re-run on the recorded trajectory
+    (``platform_estimates``). The platform rests at its target, so the held accelerations the
+    rebuild does not know are zero and it is exact up to rounding."""
+    from uavland.analysis.estimates import platform_estimates
+
+    s = _drop(height=3.0).with_updates(sensing={"fix": {"rate": 10.0}})
+    r = uavland.simulate(s, max_points=100_000)
+    assert r.status is Status.LANDED, r.message
+    (e,) = platform_estimates(r.scenario, r.t, r.y)
+    (p,) = r.metrics.pairs
+    (sums,) = r.sample_summary.estimation
+    assert len(e.t) == sums[2]  # every control sample, the final state excluded
+    pos = np.sqrt(np.sum((e.pos - e.truth_pos) ** 2, axis=1).mean())
+    vel = np.sqrt(np.sum((e.vel - e.truth_vel) ** 2, axis=1).mean())
+    assert p.estimate_position_rms == pytest.approx(pos, rel=1e-9)
+    assert p.estimate_velocity_rms == pytest.approx(vel, rel=1e-9)
+    tracked = e.tracking & np.isfinite(e.nees)
+    assert 0 < tracked.sum() == sums[4] < len(e.t)
+    assert p.estimate_nees == pytest.approx(e.nees[tracked].mean(), rel=1e-9)
+
+
+def test_a_near_perfect_sensor_gives_the_run_without_sensing():
+    """Fixes at every sample, no latency, 1 nm of noise, under the relative law (which reads
+    both the UAV's and the platform's velocity) with the UAV moving across the deck: each
+    UAV's view is the true state to within the estimate's error e, so the run follows the one
+    without sensing to within the law's response to e: a command error of at most
+    delta_uav e_v + e_p (unit-order attraction gradient), held for t_end, moves the UAV by at most
+    t_end^2 / 2 times that (10 x for the RMS errors standing in for the largest)."""
+    base = _drop(uav_offset=(3.0, -2.0), height=3.0, velocity=(1.0, 0.5, 0.0)).with_updates(
+        landing={"mode": "hover"}, simulation={"t_end": 20.0, "law": "relative"}
+    )
+    sensing = {
+        "fix": {"rate": 50.0, "latency": 0.0, "noise": 1e-9, "half_angle": 89.0},
+        "filter": {"model": "ca", "process_noise": 1.0},
+    }
+    a = uavland.simulate(base.with_updates(sensing=sensing))
+    b = uavland.simulate(base)
+    assert a.status is b.status is Status.LANDED
+    assert a.t.shape == b.t.shape
+    (p,) = a.metrics.pairs
+    assert p.estimate_position_rms < 1e-6 and p.estimate_velocity_rms < 1e-4
+    t_end, delta_uav = 20.0, 1.0
+    bound = 10 * 0.5 * t_end**2 * (delta_uav * p.estimate_velocity_rms + p.estimate_position_rms)
+    assert np.abs(a.uav_pos - b.uav_pos).max() <= bound
+    assert np.abs(b.uav_pos[-1] - b.uav_pos[0]).max() > 1.0  # the UAV did fly
