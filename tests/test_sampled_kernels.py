@@ -209,3 +209,38 @@ def test_first_crossing_reads_no_slot_it_did_not_write(junk):
         del stale
         t = sk._first_crossing(x, N, forcing, kd, tau, 0, 1, -1, np.zeros(3), reach, ETA)
         _assert_just_before(t, t_star, tau, 100.0)
+
+
+@pytest.mark.parametrize("i", range(3))
+def test_a_landed_uav_moves_with_its_platform_for_the_rest_of_the_interval(i):
+    # _land's contract: the UAV held where it touched, at its platform's velocity, then moving
+    # with it (its forcing and damping the platform's); the other pairs untouched
+    from uavland.solvers import touchdown as tdk
+
+    n = 3
+    rng = np.random.default_rng(40 + i)
+    x = rng.uniform(-5, 5, 12 * n)
+    phase = np.zeros(n, dtype=np.int64)
+    held_offset = np.zeros((n, 3))
+    applied = rng.normal(0, 2, (2 * n, 3))
+    forcing = rng.normal(0, 2, (2 * n, 3))
+    kd_eff = rng.uniform(0.1, 1.0, 2 * n)
+    before = (x.copy(), applied.copy(), forcing.copy(), kd_eff.copy())
+    sk._land(x, n, i, phase, held_offset, applied, forcing, kd_eff)
+    bu, bp = 12 * i, 12 * i + 6
+    assert phase[i] == tdk.LANDED and np.all(np.delete(phase, i) == tdk.APPROACH)
+    np.testing.assert_array_equal(x[bu : bu + 3], before[0][bu : bu + 3])
+    np.testing.assert_array_equal(held_offset[i], x[bu : bu + 3] - x[bp : bp + 3])
+    np.testing.assert_array_equal(applied[i], 0.0)
+    others = [b for b in range(2 * n) if b != i]
+    np.testing.assert_array_equal(applied[others], before[1][others])
+    np.testing.assert_array_equal(forcing[others], before[2][others])
+    np.testing.assert_array_equal(kd_eff[others], before[3][others])
+    for t in (0.01, 0.3):
+        out = np.empty_like(x)
+        sk.propagate(x, n, forcing, kd_eff, t, out)
+        # the same forcing, damping and velocity: the offset to the deck is held exactly
+        np.testing.assert_allclose(
+            out[bu : bu + 3] - out[bp : bp + 3], held_offset[i], rtol=0, atol=64 * EPS * 10
+        )
+        np.testing.assert_allclose(out[bu + 3 : bu + 6], out[bp + 3 : bp + 6], rtol=0, atol=0)
