@@ -183,3 +183,46 @@ def test_a_near_perfect_sensor_gives_the_run_without_sensing():
     bound = 10 * 0.5 * t_end**2 * (delta_uav * p.estimate_velocity_rms + p.estimate_position_rms)
     assert np.abs(a.uav_pos - b.uav_pos).max() <= bound
     assert np.abs(b.uav_pos[-1] - b.uav_pos[0]).max() > 1.0  # the UAV did fly
+
+
+def test_a_near_perfect_sensor_gives_the_run_without_sensing_behind_a_car():
+    """The same with an own-motion platform (a car that starts from rest after 1 s and speeds
+    up to 5 m/s): under the relative law the UAV's feed-forward is the platform's acceleration,
+    the filter's estimate with sensing, the track's without. A ca filter fed exact fixes at
+    every sample follows the car's jerk-limited acceleration (max_jerk 2.5 m/s^3) to well
+    within 1 % of its max_accel a, and a feed-forward error e held for t_end moves the UAV by
+    e t_end^2 / 2: the runs stay within 1 % of a t_end^2 / 2."""
+    car = {
+        "kind": "route",
+        "waypoints": [(50, 50), (250, 50)],
+        "cruise_speed": 5.0,
+        "initial_speed": 0.0,
+        "start_delay": 1.0,
+        "max_accel": 2.0,
+    }
+    t_end = 10.0
+    base = scenarios.car_on_road().with_updates(
+        workspace=(300.0, 100.0, 60.0),
+        pairs=[
+            {
+                "uav": {"position": (40.0, 48.0, 8.0), "radius": 0.4},
+                "platform": {"position": (50.0, 50.0, 1.0), "radius": 0.8, "motion": car},
+                "target": {"position": (250.0, 50.0, 5.0), "radius": 3.0},
+            }
+        ],
+        landing={"mode": "hover"},
+        simulation={"t_end": t_end, "law": "relative"},
+    )
+    sensing = {
+        "fix": {"rate": 50.0, "latency": 0.0, "noise": 1e-9, "half_angle": 89.0},
+        "filter": {"model": "ca", "process_noise": 1.0},
+    }
+    a = uavland.simulate(base.with_updates(sensing=sensing))
+    b = uavland.simulate(base)
+    assert a.status is b.status is Status.MAX_TIME
+    assert a.t.shape == b.t.shape
+    (p,) = a.metrics.pairs
+    assert p.estimate_position_rms < 1e-5 and p.estimate_velocity_rms < 1e-3
+    assert np.abs(b.platform_pos[-1] - b.platform_pos[0]).max() > 20.0  # the car did drive
+    bound = 0.01 * car["max_accel"] * t_end**2 / 2
+    assert np.abs(a.uav_pos - b.uav_pos).max() <= bound
