@@ -244,3 +244,76 @@ def test_a_landed_uav_moves_with_its_platform_for_the_rest_of_the_interval(i):
             out[bu : bu + 3] - out[bp : bp + 3], held_offset[i], rtol=0, atol=64 * EPS * 10
         )
         np.testing.assert_allclose(out[bu + 3 : bu + 6], out[bp + 3 : bp + 6], rtol=0, atol=0)
+
+
+def _two_pairs(uav0, v_uav0, plat0, v_plat0):
+    """Two pairs: UAV 0 and platform 0 as given, pair 1 parked far from them and the walls
+    (platform 1 drifting in y at 3 m/s: a velocity no contact test below should read)."""
+    x = np.zeros(24)
+    x[0:3], x[3:6], x[6:9], x[9:12] = uav0, v_uav0, plat0, v_plat0
+    x[12:15] = (8.0, 2.0, 4.0)
+    x[18:21], x[21:24] = (8.0, 5.0, 2.5), (0.0, 3.0, 0.0)
+    return x
+
+
+RP = np.array([0.3, 0.3])  # UAV radii
+RV = np.array([0.5, 0.5])  # platform radii
+
+
+def _earliest(x, kd_value, tau, oc=None, ro=None):
+    oc = np.zeros((0, 3)) if oc is None else oc
+    ro = np.zeros(0) if ro is None else ro
+    kd = np.full(4, kd_value)
+    forcing = np.zeros((4, 3))
+    return sk._earliest_contact(x, 2, forcing, kd, tau, RP, RV, ETA, oc, ro, np.empty(4))
+
+
+def _head_on_time(gap, speed, kd_value):
+    """When a body closing at ``speed`` (no forcing, damping kd) has covered ``gap``."""
+    if kd_value == 0.0:
+        return gap / speed
+    return -np.log1p(-kd_value * gap / speed) / kd_value
+
+
+@pytest.mark.parametrize("kd_value", [0.0, 0.5])
+def test_earliest_contact_of_a_uav_that_hits_its_own_platform_from_the_side(kd_value):
+    # level with the deck (dz = 0 < LANDING_CAP reach): a contact, not a landing
+    tau = 0.2
+    x = _two_pairs((3.0, 2.0, 1.0), (2.0, 0.0, 0.0), (4.0, 2.0, 1.0), (0.0, 0.0, 0.0))
+    t = _earliest(x, kd_value, tau)
+    _assert_just_before(t, _head_on_time(1.0 - 0.8, 2.0, kd_value), tau, 100.0)
+
+
+@pytest.mark.parametrize("kd_value", [0.0, 0.5])
+def test_earliest_contact_ignores_a_uav_coming_down_onto_its_own_platforms_cap(kd_value):
+    # it touches the deck from above (dz = reach >= LANDING_CAP reach): a landing, no contact
+    x = _two_pairs((4.0, 2.0, 1.9), (0.0, 0.0, -4.0), (4.0, 2.0, 1.0), (0.0, 0.0, 0.0))
+    assert _earliest(x, kd_value, 0.2) == -1.0
+    # the same UAV coming down onto the other pair's platform: a contact
+    x = _two_pairs((8.0, 5.0, 3.4), (0.0, 3.0, -4.0), (4.0, 2.0, 1.0), (0.0, 0.0, 0.0))
+    _assert_just_before(_earliest(x, kd_value, 0.2), _head_on_time(0.1, 4.0, kd_value), 0.2, 100.0)
+
+
+@pytest.mark.parametrize("kd_value", [0.0, 0.5])
+def test_earliest_contact_of_two_uavs_two_platforms_and_an_obstacle(kd_value):
+    tau = 0.2
+    still = (0.0, 0.0, 0.0)
+    # UAV 0 into UAV 1 (centres 1.0 apart, radii 0.6): 0.4 m to close at 3 m/s
+    x = _two_pairs((7.0, 2.0, 4.0), (3.0, 0.0, 0.0), (2.0, 6.0, 1.0), still)
+    _assert_just_before(_earliest(x, kd_value, tau), _head_on_time(0.4, 3.0, kd_value), tau, 100.0)
+    # platform 0 into platform 1, both moving along y (centres 1.2 apart, radii 1.0): 0.2 m
+    # at 2 m/s closing (both damped alike: the relative motion is damped the same way)
+    x = _two_pairs((2.0, 2.0, 4.0), still, (8.0, 3.8, 2.5), (0.0, 5.0, 0.0))
+    _assert_just_before(_earliest(x, kd_value, tau), _head_on_time(0.2, 2.0, kd_value), tau, 100.0)
+    # the same over an interval that ends before they meet
+    assert _earliest(x, kd_value, 0.05) == -1.0
+    # UAV 0 into an obstacle of radius 0.7 (1.4 ahead): 0.4 m at 2.5 m/s
+    x = _two_pairs((2.0, 2.0, 3.0), (0.0, 2.5, 0.0), (2.0, 6.0, 1.0), still)
+    oc, ro = np.array([[2.0, 3.4, 3.0]]), np.array([0.7])
+    t = _earliest(x, kd_value, tau, oc, ro)
+    _assert_just_before(t, _head_on_time(0.4, 2.5, kd_value), tau, 100.0)
+    # a UAV into the floor (z = 0) and a platform into the far y wall (y = 8)
+    x = _two_pairs((2.0, 2.0, 0.4), (0.0, 0.0, -1.0), (2.0, 6.0, 1.0), still)
+    _assert_just_before(_earliest(x, kd_value, tau), _head_on_time(0.1, 1.0, kd_value), tau, 100.0)
+    x = _two_pairs((2.0, 2.0, 3.0), still, (2.0, 7.3, 1.0), (0.0, 2.0, 0.0))
+    _assert_just_before(_earliest(x, kd_value, tau), _head_on_time(0.2, 2.0, kd_value), tau, 100.0)
