@@ -317,3 +317,23 @@ def test_earliest_contact_of_two_uavs_two_platforms_and_an_obstacle(kd_value):
     _assert_just_before(_earliest(x, kd_value, tau), _head_on_time(0.1, 1.0, kd_value), tau, 100.0)
     x = _two_pairs((2.0, 2.0, 3.0), still, (2.0, 7.3, 1.0), (0.0, 2.0, 0.0))
     _assert_just_before(_earliest(x, kd_value, tau), _head_on_time(0.2, 2.0, kd_value), tau, 100.0)
+
+
+def test_held_command_time_over_the_limit_counts_only_strictly_above_it():
+    # tracking.hold: the time the held command spends over the (already widened) limit, above
+    # it strictly as analysis.feasibility.time_over counts; a command exactly at the limit
+    # (|(3, 4, 0)| = 5 exactly) is not over it
+    from uavland.solvers import tracking as tr
+
+    limit = 5.0
+    track = tr.new_tracker(
+        1, np.array([limit, limit]), np.array([np.inf, np.inf]), 0.1, 0.1, np.zeros(1)
+    )
+    above = np.nextafter(4.0, np.inf)
+    tr.hold(np.array([[3.0, 4.0, 0.0], [3.0, above, 0.0]]), 0.02, track)
+    tr.hold(np.array([[0.0, 0.0, 5.0], [0.0, 0.0, 4.0]]), 0.03, track)
+    body = track[0]
+    assert np.hypot(3.0, 4.0) == limit and np.hypot(3.0, above) > limit
+    assert body[0, tr.OVER_ACCEL] == 0.0
+    assert body[1, tr.OVER_ACCEL] == 0.02
+    np.testing.assert_array_equal(body[:, tr.PEAK_ACCEL], [5.0, np.sqrt(9.0 + above * above)])
