@@ -337,3 +337,100 @@ def test_held_command_time_over_the_limit_counts_only_strictly_above_it():
     assert body[0, tr.OVER_ACCEL] == 0.0
     assert body[1, tr.OVER_ACCEL] == 0.02
     np.testing.assert_array_equal(body[:, tr.PEAK_ACCEL], [5.0, np.sqrt(9.0 + above * above)])
+
+
+def _tracker_inputs(n=3):
+    rp = np.array([0.3, 0.4, 0.5])[:n]
+    rv = np.array([0.6, 0.7, 0.8])[:n]
+    oc = np.array([[3.0, 3.0, 3.0], [7.0, 5.0, 2.0]])
+    ro = np.array([0.5, 1.0])
+    pairs = np.array([(i, j) for i in range(n) for j in range(i + 1, n)], dtype=np.int64)
+    cross = np.array([(i, j) for i in range(n) for j in range(n) if i != j], dtype=np.int64)
+    return rp, rv, oc, ro, pairs, cross
+
+
+def test_tracker_keeps_the_smallest_gap_of_each_kind_as_the_numpy_model():
+    # tracking.observe's gaps: the running minimum over the observed states of each kind of
+    # model.potentials' clearances (in CLEARANCE_KINDS' order), the pairs of the pair lists
+    # only (every UAV pair; of the platforms, the pair (1, 2) only)
+    from uavland.model import potentials as pt
+    from uavland.solvers import tracking as tr
+
+    n = 3
+    rp, rv, oc, ro, pairs, cross = _tracker_inputs(n)
+    inf = np.full(2 * n, np.inf)
+    track = tr.new_tracker(n, inf, inf, 0.1, 0.1, np.zeros(n))
+    pairs_v = np.array([(1, 2)], dtype=np.int64)
+    rng = np.random.default_rng(3)
+    want = np.full(8, np.inf)
+    for k in range(4):
+        x = np.zeros(12 * n)
+        for i in range(n):
+            x[12 * i : 12 * i + 3] = rng.uniform(0.5, 1.0, 3) * ETA
+            x[12 * i + 6 : 12 * i + 9] = rng.uniform(0.0, 0.6, 3) * ETA
+        tr.observe(x, k, 0.02 * k, 1.0, n, rp, rv, ETA, oc, ro, pairs, pairs_v, cross, track)
+        p, v = x.reshape(n, 2, 6)[:, 0, :3], x.reshape(n, 2, 6)[:, 1, :3]
+        cg, side = pt._cross_gaps(p, rp, v, rv)
+        kinds = [
+            pt._wall_gaps(p, rp, ETA),
+            pt._obstacle_gaps(p, rp, oc, ro),
+            pt._pair_gaps(p, rp),
+            pt._wall_gaps(v, rv, ETA),
+            pt._obstacle_gaps(v, rv, oc, ro),
+            pt._pair_gaps(v, rv)[1, 2],
+            cg,
+            side,
+        ]
+        want = np.minimum(want, [np.min(g) for g in kinds])
+        np.testing.assert_allclose(track[3], want, rtol=0, atol=64 * EPS * 20)
+    assert len(pt.CLEARANCE_KINDS) == 8
+
+
+def test_tracker_landing_events_follow_the_landing_test():
+    # pair 0 sits on its deck, moving with it (landed, on the top cap); pair 1's UAV is on its
+    # deck but 0.5 m/s faster than it (on the cap, not landed); pair 2 is far apart
+    from uavland.solvers import tracking as tr
+
+    n = 3
+    rp, rv, oc, ro, pairs, cross = _tracker_inputs(n)
+    inf = np.full(2 * n, np.inf)
+    track = tr.new_tracker(n, inf, inf, 0.1, 0.1, np.zeros(n))
+    x = np.zeros(12 * n)
+    for i, (deck, vel) in enumerate((((2, 2, 1), (1, 0, 0)), ((5, 2, 1), (0, 1, 0)))):
+        x[12 * i + 6 : 12 * i + 9] = deck
+        x[12 * i + 9 : 12 * i + 12] = vel
+        x[12 * i : 12 * i + 3] = np.add(deck, (0.0, 0.0, rp[i] + rv[i]))
+        x[12 * i + 3 : 12 * i + 6] = vel
+    x[12 * 1 + 3] += 0.5
+    x[24:27], x[30:33] = (8.0, 6.0, 4.0), (8.0, 2.0, 1.0)
+    tr.observe(x, 0, 0.0, 1.0, n, rp, rv, ETA, oc, ro, pairs, pairs, cross, track)
+    events = track[7]
+    np.testing.assert_array_equal(events[tr.LAST_NOT_LANDED], [-1, 0, 0])
+    np.testing.assert_array_equal(events[tr.FIRST_TOUCHDOWN], [0, 0, -1])
+    tr.observe(x, 1, 0.02, 1.0, n, rp, rv, ETA, oc, ro, pairs, pairs, cross, track)
+    np.testing.assert_array_equal(events[tr.LAST_NOT_LANDED], [-1, 1, 1])
+    np.testing.assert_array_equal(events[tr.FIRST_TOUCHDOWN], [0, 0, -1])
+
+
+def test_tracker_time_over_the_speed_limit_is_feasibilitys():
+    # the speed varying linearly between observations: analysis.feasibility.time_over
+    from uavland.analysis.feasibility import time_over
+    from uavland.scenario.vehicles import ROUNDING
+    from uavland.solvers import tracking as tr
+
+    n = 1
+    rp, rv, oc, ro, pairs, cross = _tracker_inputs(n)
+    limit = 2.0
+    track = tr.new_tracker(n, np.full(2, np.inf), np.full(2, limit * (1 + ROUNDING)), 0.1, 0.1,
+                           np.zeros(n))  # fmt: skip
+    t = np.array([0.0, 0.1, 0.25, 0.3, 0.5, 0.6, 0.8])
+    speeds = np.array([[1.0, 2.5], [2.4, 2.2], [2.6, 1.5], [3.5, 0.5], [1.9, 2.9], [2.1, 3.0],
+                       [0.2, 2.0]])  # fmt: skip
+    for k, (tk, (su, sp)) in enumerate(zip(t, speeds, strict=True)):
+        x = np.zeros(12)
+        x[0:3], x[6:9] = (2.0, 2.0, 4.0), (6.0, 6.0, 1.0)
+        x[3], x[10] = su, sp  # UAV along x, platform along y
+        tr.observe(x, k, tk, 1.0, n, rp, rv, ETA, oc, ro, pairs, pairs, cross, track)
+    want = time_over(t, speeds, limit)
+    np.testing.assert_allclose(track[0][:, tr.OVER_SPEED], want, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(track[0][:, tr.PEAK_SPEED], speeds.max(axis=0))
