@@ -344,8 +344,10 @@ def _tracker_inputs(n=3):
     rv = np.array([0.6, 0.7, 0.8])[:n]
     oc = np.array([[3.0, 3.0, 3.0], [7.0, 5.0, 2.0]])
     ro = np.array([0.5, 1.0])
-    pairs = np.array([(i, j) for i in range(n) for j in range(i + 1, n)], dtype=np.int64)
-    cross = np.array([(i, j) for i in range(n) for j in range(n) if i != j], dtype=np.int64)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    cross = [(i, j) for i in range(n) for j in range(n) if i != j]
+    pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    cross = np.array(cross, dtype=np.int64).reshape(-1, 2)
     return rp, rv, oc, ro, pairs, cross
 
 
