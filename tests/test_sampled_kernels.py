@@ -436,3 +436,28 @@ def test_tracker_time_over_the_speed_limit_is_feasibilitys():
     want = time_over(t, speeds, limit)
     np.testing.assert_allclose(track[0][:, tr.OVER_SPEED], want, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(track[0][:, tr.PEAK_SPEED], speeds.max(axis=0))
+
+
+@pytest.mark.parametrize("law", ["exact", "paper", "relative"])
+def test_law_is_the_continuous_closed_loops_velocity_rows(law):
+    # _law's contract: the commanded acceleration is the velocity slots of the continuous
+    # closed loop's right-hand side (Kernels.rhs, which CVODE integrates): Table I (two pairs,
+    # two obstacles, UAV and platform radii apart) at perturbed states
+    from uavland.compiled.kernels import Kernels
+    from uavland.scenario import builtins as scenarios
+
+    s = scenarios.paper()
+    model = Kernels(s.params, law)
+    code, args, _, cut = model.kernel_arguments()
+    pairs = model.pair_lists(np.asarray(s.initial_state(), dtype=float))[0]
+    delta = np.ascontiguousarray(model.delta)
+    n = s.n
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        x = np.array(s.initial_state(), dtype=float)
+        x += rng.normal(0.0, 2.0, x.shape)
+        out = np.empty((2 * n, 3))
+        sk._law(x, n, code, args, pairs, cut, delta, np.empty_like(x), out, False)
+        rhs = model.rhs(x)
+        want = np.concatenate([rhs.reshape(n, 2, 6)[:, 0, 3:], rhs.reshape(n, 2, 6)[:, 1, 3:]])
+        np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
