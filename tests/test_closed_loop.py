@@ -127,6 +127,22 @@ def test_a_quadrotor_lands_on_a_resting_deck():
     assert p.touchdown_tilt < 1.0  # deg: level at touchdown
 
 
+def test_a_quadrotors_touchdown_tilt_is_its_attitude_at_touchdown():
+    """A touchdown 0.3 m off the deck's centre (the UAV tilts to align): the tilt recorded
+    with the touchdown is the quadrotor's at that instant, so within one sample's change of
+    the tilt at the sample before it (the plant rows; 0 after it, once landed)."""
+    s = _drop(uav_offset=(0.3, 0.0)).with_updates(plant={"uav": {"model": "quadrotor"}})
+    r = uavland.simulate(s, max_points=100_000)
+    assert r.status is Status.LANDED, r.message
+    (p,) = r.metrics.pairs
+    tilt = np.degrees(r.plant_rows[:, 0, 0])
+    k = int(np.searchsorted(r.t, p.touchdown_time)) - 1
+    assert r.t[k] <= p.touchdown_time < r.t[k + 1]
+    change = abs(tilt[k] - tilt[k - 1])
+    assert tilt[k] > 2 * change
+    assert abs(p.touchdown_tilt - tilt[k]) <= change
+
+
 def test_plants_need_a_sampled_controller_and_real_values():
     data = scenarios.single().model_dump()
     data["plant"] = {"uav": {"model": "quadrotor"}}
