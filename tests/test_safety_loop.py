@@ -155,6 +155,9 @@ def test_decentralised_with_perfect_links_is_the_centralised_law():
     assert np.array_equal(central.t, perfect.t)
     assert np.array_equal(central.y, perfect.y)
     assert central.message.split(";")[0] == perfect.message.split(";")[0]
+    # L at every sample goes out to the views and back: the loop's largest rise of L is the same
+    rise = central.metrics.lyapunov_max_rise
+    assert rise > 0.0 and perfect.metrics.lyapunov_max_rise == rise
 
 
 def test_perfect_links_under_a_fractional_delay_are_the_centralised_law():
