@@ -159,6 +159,23 @@ def test_the_loops_error_sums_are_those_of_the_rebuilt_estimate():
     assert p.estimate_nees == pytest.approx(e.nees[tracked].mean(), rel=1e-9)
 
 
+# fixes at every 50 Hz sample, no latency, 1 nm of noise, a constant-acceleration filter
+NEAR_PERFECT_SENSING = {
+    "fix": {"rate": 50.0, "latency": 0.0, "noise": 1e-9, "half_angle": 89.0},
+    "filter": {"model": "ca", "process_noise": 1.0},
+}
+
+
+def _with_and_without_near_perfect_sensing(base):
+    """(base run with NEAR_PERFECT_SENSING, base run without sensing, the sensed run's pair
+    metrics); both record the same samples."""
+    a = uavland.simulate(base.with_updates(sensing=NEAR_PERFECT_SENSING))
+    b = uavland.simulate(base)
+    assert a.t.shape == b.t.shape
+    (p,) = a.metrics.pairs
+    return a, b, p
+
+
 def test_a_near_perfect_sensor_gives_the_run_without_sensing():
     """Fixes at every sample, no latency, 1 nm of noise, under the relative law (which reads
     both the UAV's and the platform's velocity) with the UAV moving across the deck: each
@@ -169,15 +186,8 @@ def test_a_near_perfect_sensor_gives_the_run_without_sensing():
     base = _drop(uav_offset=(3.0, -2.0), height=3.0, velocity=(1.0, 0.5, 0.0)).with_updates(
         landing={"mode": "hover"}, simulation={"t_end": 20.0, "law": "relative"}
     )
-    sensing = {
-        "fix": {"rate": 50.0, "latency": 0.0, "noise": 1e-9, "half_angle": 89.0},
-        "filter": {"model": "ca", "process_noise": 1.0},
-    }
-    a = uavland.simulate(base.with_updates(sensing=sensing))
-    b = uavland.simulate(base)
+    a, b, p = _with_and_without_near_perfect_sensing(base)
     assert a.status is b.status is Status.LANDED
-    assert a.t.shape == b.t.shape
-    (p,) = a.metrics.pairs
     assert p.estimate_position_rms < 1e-6 and p.estimate_velocity_rms < 1e-4
     t_end, delta_uav = 20.0, 1.0
     bound = 10 * 0.5 * t_end**2 * (delta_uav * p.estimate_velocity_rms + p.estimate_position_rms)
@@ -213,15 +223,8 @@ def test_a_near_perfect_sensor_gives_the_run_without_sensing_behind_a_car():
         landing={"mode": "hover"},
         simulation={"t_end": t_end, "law": "relative"},
     )
-    sensing = {
-        "fix": {"rate": 50.0, "latency": 0.0, "noise": 1e-9, "half_angle": 89.0},
-        "filter": {"model": "ca", "process_noise": 1.0},
-    }
-    a = uavland.simulate(base.with_updates(sensing=sensing))
-    b = uavland.simulate(base)
+    a, b, p = _with_and_without_near_perfect_sensing(base)
     assert a.status is b.status is Status.MAX_TIME
-    assert a.t.shape == b.t.shape
-    (p,) = a.metrics.pairs
     assert p.estimate_position_rms < 1e-5 and p.estimate_velocity_rms < 1e-3
     assert np.abs(b.platform_pos[-1] - b.platform_pos[0]).max() > 20.0  # the car did drive
     bound = 0.01 * car["max_accel"] * t_end**2 / 2
