@@ -159,8 +159,9 @@ def loop_parts() -> dict:
     @numba.njit
     def h_law(Y, n, code, args, pairs, cut, delta, held):
         xdot, out, s = np.empty(Y.shape[1]), np.empty((2 * n, 3)), 0.0
+        work = work_of(n)
         for k in range(Y.shape[0]):
-            s += law(Y[k], n, code, args, pairs, cut, delta, xdot, out, held)
+            s += law(Y[k], n, code, args, pairs, cut, delta, xdot, out, held, work)
         return s
 
     @numba.njit

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from uavland.compiled.forces import force_with_work
 from uavland.solvers import sampled_loop as sk
 
 EPS = np.finfo(float).eps
@@ -457,7 +458,8 @@ def test_law_is_the_continuous_closed_loops_velocity_rows(law):
         x = np.array(s.initial_state(), dtype=float)
         x += rng.normal(0.0, 2.0, x.shape)
         out = np.empty((2 * n, 3))
-        sk._law(x, n, code, args, pairs, cut, delta, np.empty_like(x), out, False)
+        work = force_with_work(n)
+        sk._law(x, n, code, args, pairs, cut, delta, np.empty_like(x), out, False, work)
         rhs = model.rhs(x)
         want = np.concatenate([rhs.reshape(n, 2, 6)[:, 0, 3:], rhs.reshape(n, 2, 6)[:, 1, 3:]])
         np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

@@ -36,7 +36,8 @@ import numpy as np
 from uavland.compiled.bundles import PLATFORM, UAV
 from uavland.compiled.forces import (
     NO_ROWS,
-    force_parts,
+    _force_parts_into,
+    force_with_work,
     relative_kinetic,
     rhs_row,
     rhs_row_relative,
@@ -509,17 +510,19 @@ def _earliest_contact(x, n, forcing, kd, tau, rp, rv, eta, oc, ro, reach_of):
 
 
 @jit
-def _law(x, n, code, args, pairs, cut, delta, xdot, out, held):
+def _law(x, n, code, args, pairs, cut, delta, xdot, out, held, work):
     """The commanded acceleration -(delta v + f) (2 n, 3) at state x, written to out: the
     velocity slots of the continuous closed loop's right-hand side (the arithmetic of
     ``forces.rhs_into``, which CVODE integrates). Returns L(x) (L_rel for the relative law),
     from the parts that come with f (f is bitwise the same with or without them).
-    held (``platform_motion: planar``): the platforms' z command is zero."""
+    held (``platform_motion: planar``): the platforms' z command is zero. xdot (12 n,) and
+    work (:func:`~uavland.compiled.forces.force_with_work`) are overwritten: made once a run."""
     relative = code == 2
-    f, parts = force_parts(
+    _force_parts_into(
         x, n, 0 if relative else code, args[0], args[1], args[2], args[3], args[4], args[5],
-        args[6], args[7], args[8], args[9], args[10], args[11], pairs, cut, True, NO_ROWS,
+        args[6], args[7], args[8], args[9], args[10], args[11], pairs, cut, True, NO_ROWS, work,
     )  # fmt: skip
+    f, parts = work[0], work[1]
     for i in range(n):
         if relative:
             rhs_row_relative(x, xdot, i, n, delta, f)
@@ -615,6 +618,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
     xm = np.empty_like(x)
     nxt = np.empty_like(x)
     xdot = np.empty_like(x)
+    work = force_with_work(n)
     reach_of = np.empty(m)
     noisy = noise.shape[0] > 0
     fractional = delay_fraction > 0.0
@@ -675,13 +679,13 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
             ):
                 return REBUILD, k, t_k
             if measured:
-                L = _law(xm, n, code, args, pairs, cut, delta, xdot, command, held)
+                L = _law(xm, n, code, args, pairs, cut, delta, xdot, command, held, work)
             if sensed and measured:
                 _estimated_commands(x, xm, xv, n, t_k, j, estimation, tracking, known_accel, own,
-                                    code, args, pairs, cut, delta, held, xdot, view_cmd, command,
-                                    h)  # fmt: skip
+                                    code, args, pairs, cut, delta, held, xdot, work, view_cmd,
+                                    command, h)  # fmt: skip
             if noisy or fractional:
-                L = _law(x, n, code, args, pairs, cut, delta, xdot, true_law, held)
+                L = _law(x, n, code, args, pairs, cut, delta, xdot, true_law, held, work)
             else:
                 true_law[:] = command
             if special and measured:
@@ -922,7 +926,7 @@ def _landing_commands(xm, n, t, code, command, own, known_accel, cars_on, car_ac
 
 @jit
 def _estimated_commands(x, xm, xv, n, t, row, estimation, tracking, known_accel, own, code,
-                        args, pairs, cut, delta, held, xdot, view_cmd, command,
+                        args, pairs, cut, delta, held, xdot, work, view_cmd, command,
                         h):  # fmt: skip
     """Each UAV's command from what it knows (``sensing:``): its own state as its navigation
     filter has it and its platform as its platform filter estimates it (the other bodies as
@@ -952,7 +956,7 @@ def _estimated_commands(x, xm, xv, n, t, row, estimation, tracking, known_accel,
             xv[bu + 3 + a] = own_est[i, 3 + a]
             xv[bp + a] = est[i, E_POS + a]
             xv[bp + 3 + a] = est[i, E_VEL + a]
-        _law(xv, n, code, args, pairs, cut, delta, xdot, view_cmd, held)
+        _law(xv, n, code, args, pairs, cut, delta, xdot, view_cmd, held, work)
         for a in range(3):
             command[i, a] = view_cmd[i, a]
             if own[i] and code == 2:
@@ -1014,7 +1018,7 @@ def observe_final(x, index, t, n, law, cross, track):
     code, args, pairs, cut, delta, held, _, _ = law
     xdot = np.empty_like(x)
     acc = np.empty((2 * n, 3))
-    L = _law(x, n, code, args, pairs, cut, delta, xdot, acc, held)
+    L = _law(x, n, code, args, pairs, cut, delta, xdot, acc, held, force_with_work(n))
     rp, rv, eta, oc, ro = args[0], args[1], args[3], args[4], args[5]
     tr.observe(x, index, t, L, n, rp, rv, eta, oc, ro, pairs[UAV], pairs[PLATFORM], cross, track)
 
@@ -1027,7 +1031,8 @@ def law_rows(Y, n, code, args, pairs, cut, delta, held):
     out = np.empty((T, 2 * n, 3))
     xdot = np.empty(Y.shape[1])
     acc = np.empty((2 * n, 3))
+    work = force_with_work(n)
     for k in range(T):
-        _law(Y[k], n, code, args, pairs, cut, delta, xdot, acc, held)
+        _law(Y[k], n, code, args, pairs, cut, delta, xdot, acc, held, work)
         out[k] = acc
     return out
