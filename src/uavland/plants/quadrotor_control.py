@@ -67,6 +67,8 @@ __all__ = [
     "allocate_rotors",
     "rotor_command",
     "fly_interval",
+    "fly_interval_work",
+    "interval_work",
 ]
 
 
@@ -162,7 +164,12 @@ def attitude_control(s, f, yaw, p, c, tm):
         b1_des = b2_des x b3_des, e_R = vee(R_des^T R - R^T R_des)/2,
         u2 = J (-kp_att e_R - kd_att w) + w x J w.
     """
-    R = np.empty((3, 3))
+    _attitude_control(s, f, yaw, p, c, tm, np.empty((3, 3)))
+
+
+@jit
+def _attitude_control(s, f, yaw, p, c, tm, R):
+    """:func:`attitude_control` with R (3, 3) work (overwritten): no allocation."""
     _rotation(s, R)
     m = p[P_MASS]
     Fx, Fy, Fz = m * f[0], m * f[1], m * f[2]
@@ -181,18 +188,17 @@ def attitude_control(s, f, yaw, p, c, tm):
     b1x = b2y * b3z - b2z * b3y
     b1y = b2z * b3x - b2x * b3z
     b1z = b2x * b3y - b2y * b3x
-    Rd = np.empty((3, 3))
-    Rd[0, 0], Rd[1, 0], Rd[2, 0] = b1x, b1y, b1z
-    Rd[0, 1], Rd[1, 1], Rd[2, 1] = b2x, b2y, b2z
-    Rd[0, 2], Rd[1, 2], Rd[2, 2] = b3x, b3y, b3z
-    # A = R_des^T R; S = (A - A^T)/2; e_R = (-S[1,2], S[0,2], -S[0,1])
-    A = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            A[i, j] = Rd[0, i] * R[0, j] + Rd[1, i] * R[1, j] + Rd[2, i] * R[2, j]
-    ex = -0.5 * (A[1, 2] - A[2, 1])
-    ey = 0.5 * (A[0, 2] - A[2, 0])
-    ez = -0.5 * (A[0, 1] - A[1, 0])
+    # A = R_des^T R (R_des's columns b1, b2, b3): A[i, j] = b_i . R[:, j]; S = (A - A^T)/2;
+    # e_R = (-S[1,2], S[0,2], -S[0,1])
+    a01 = b1x * R[0, 1] + b1y * R[1, 1] + b1z * R[2, 1]
+    a02 = b1x * R[0, 2] + b1y * R[1, 2] + b1z * R[2, 2]
+    a10 = b2x * R[0, 0] + b2y * R[1, 0] + b2z * R[2, 0]
+    a12 = b2x * R[0, 2] + b2y * R[1, 2] + b2z * R[2, 2]
+    a20 = b3x * R[0, 0] + b3y * R[1, 0] + b3z * R[2, 0]
+    a21 = b3x * R[0, 1] + b3y * R[1, 1] + b3z * R[2, 1]
+    ex = -0.5 * (a12 - a21)
+    ey = 0.5 * (a02 - a20)
+    ez = -0.5 * (a01 - a10)
     wx, wy, wz = s[S_W], s[S_W + 1], s[S_W + 2]
     kp, kd = c[C_KP_ATT], c[C_KD_ATT]
     ax = -kp * ex - kd * wx
@@ -233,8 +239,14 @@ def rotor_command(s, a_cmd, yaw, p, c, cmd, raw, f, tm):
     """The low-level controller: a_cmd (3,) m/s^2 and yaw (rad) at state s (NS,) -> rotor command
     cmd (4,) rad/s (clipped; raw (4,) before clipping), the limited specific thrust f (3,) m/s^2
     and [u1, u2] tm (4,). Returns the LIMIT_* bits that acted."""
+    return _rotor_command(s, a_cmd, yaw, p, c, cmd, raw, f, tm, np.empty((3, 3)))
+
+
+@jit
+def _rotor_command(s, a_cmd, yaw, p, c, cmd, raw, f, tm, R):
+    """:func:`rotor_command` with R (3, 3) work (overwritten): no allocation."""
     flags = thrust_vector(a_cmd, c, f)
-    attitude_control(s, f, yaw, p, c, tm)
+    _attitude_control(s, f, yaw, p, c, tm, R)
     if allocate_rotors(tm, p, raw, cmd):
         flags |= LIMIT_ROTOR
     return flags
@@ -266,6 +278,23 @@ def fly_interval(s, a_cmd, yaw, tau, wind, p, c, out, report):
     holds that state). The flight stops at the first inner step that ends in either; a tau not
     above zero flies nothing. out may be s.
     """
+    return fly_interval_work(s, a_cmd, yaw, tau, wind, p, c, out, report, interval_work())
+
+
+@jit
+def interval_work():
+    """The work arrays of :func:`fly_interval_work`: one run's worth, reused at every call."""
+    return (
+        np.empty((3, 3)), np.empty(NS), np.empty(NS), np.empty(NS), np.empty(NS), np.empty(4),
+        np.empty(4), np.empty(3), np.empty(4),
+    )  # fmt: skip
+
+
+@jit
+def fly_interval_work(s, a_cmd, yaw, tau, wind, p, c, out, report, w):
+    """:func:`fly_interval` with its work arrays w (:func:`interval_work`, overwritten) given:
+    the plant loop makes them once rather than at every interval."""
+    R, kk, acc, tmp, work, cmd, raw, f, tm = w
     for j in range(NREP):
         report[j] = 0.0
     _copy(s, out)
@@ -277,9 +306,6 @@ def fly_interval(s, a_cmd, yaw, tau, wind, p, c, out, report):
     h = tau / n
     n_sub = max(1, int(math.ceil(h / c[C_MAX_STEP] - 1e-9)))
     k = wind.shape[0]
-    R = np.empty((3, 3))
-    kk, acc, tmp, work = np.empty(NS), np.empty(NS), np.empty(NS), np.empty(NS)
-    cmd, raw, f, tm = np.empty(4), np.empty(4), np.empty(3), np.empty(4)
     _copy(s, work)
     report[R_MAX_TILT] = tilt_angle(work)
     status = STATUS_OK
@@ -289,7 +315,7 @@ def fly_interval(s, a_cmd, yaw, tau, wind, p, c, out, report):
         row = (i * k) // n
         for j in range(3):
             work[S_WIND + j] = wind[row, j]
-        flags = rotor_command(work, a_cmd, yaw, p, c, cmd, raw, f, tm)
+        flags = _rotor_command(work, a_cmd, yaw, p, c, cmd, raw, f, tm, R)
         if flags & LIMIT_FLOOR:
             report[R_T_FLOOR] += h
         if flags & LIMIT_TILT:

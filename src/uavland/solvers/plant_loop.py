@@ -33,7 +33,8 @@ from uavland.plants.quadrotor_control import (
     R_T_THRUST_MAX,
     R_T_TILT,
     STATUS_OK,
-    fly_interval,
+    fly_interval_work,
+    interval_work,
 )
 from uavland.plants.quadrotor_dynamics import (
     NS,
@@ -106,12 +107,13 @@ def fly_quads(x, n, tau, command, wind, qp, qc, S, S_next, phase, forcing, kd_ef
     rep (n, NREP) each UAV's interval report (:mod:`uavland.plants.quadrotor_control`).
     Returns (status, UAV): STATUS_OK or the first UAV's failure (non-finite, flipped)."""
     a = np.empty(3)
+    work = interval_work()
     for i in range(n):
         if phase[i] == 2:  # landed: carried with its deck, its plant at rest
             continue
         for k in range(3):
             a[k] = command[i, k]
-        status = fly_interval(S[i], a, 0.0, tau, wind, qp, qc, S_next[i], rep[i])
+        status = fly_interval_work(S[i], a, 0.0, tau, wind, qp, qc, S_next[i], rep[i], work)
         if status != STATUS_OK:
             return status, i
         kd_eff[i] = 0.0
@@ -144,16 +146,17 @@ def _drive(state, a, car, tau, out, rep_row):
         de += turn
         v_new = min(max(v + a_cmd * dt, 0.0), car[P_SPEED])
         v_mid = 0.5 * (v + v_new)
-        omega = v_mid * math.tan(de) / L
-        if abs(omega * dt) < 1e-9:
-            xk += v_mid * dt * math.cos(th)
-            yk += v_mid * dt * math.sin(th)
+        tan_de = math.tan(de)
+        omega = v_mid * tan_de / L
+        if abs(omega * dt) < 1e-9:  # e0, e1: cos and sin of th, the step's start heading
+            xk += v_mid * dt * e0
+            yk += v_mid * dt * e1
         else:
-            xk += v_mid / omega * (math.sin(th + omega * dt) - math.sin(th))
-            yk -= v_mid / omega * (math.cos(th + omega * dt) - math.cos(th))
+            xk += v_mid / omega * (math.sin(th + omega * dt) - e1)
+            yk -= v_mid / omega * (math.cos(th + omega * dt) - e0)
         th += omega * dt
         v = v_new
-        if abs(a_lat - v * v * math.tan(de) / L) > LATERAL_TOL:
+        if abs(a_lat - v * v * tan_de / L) > LATERAL_TOL:
             rep_row[C_T_LATERAL] += dt
         if abs(a[2]) > LATERAL_TOL:
             rep_row[C_T_VERTICAL] += dt

@@ -733,18 +733,18 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
         if fractional:
             history_x[k % past] = x
             history_f[k % past] = forcing
-        fix = 0.0
-        for b in range(m):
-            base = _body_base(b, n) + 3
-            now = b < n and quads and phase[b] != tdk.LANDED  # a quadrotor's dv/dt now
-            if now:
-                translational_state(S[b], q_vehicle, now9)
-            for a in range(3):
-                v = x[base + a]
-                acc = now9[6 + a] if now else forcing[b, a] - kd_eff[b] * v
-                fix += v * (acc - true_law[b, a])
         r = _row(k, head, stride)
-        if r >= 0:
+        if r >= 0:  # dL/dt's sampling term, for the recorded rows only
+            fix = 0.0
+            for b in range(m):
+                base = _body_base(b, n) + 3
+                now = b < n and quads and phase[b] != tdk.LANDED  # a quadrotor's dv/dt now
+                if now:
+                    translational_state(S[b], q_vehicle, now9)
+                for a in range(3):
+                    v = x[base + a]
+                    acc = now9[6 + a] if now else forcing[b, a] - kd_eff[b] * v
+                    fix += v * (acc - true_law[b, a])
             Y[r] = x
             rate_fix[r] = fix
             A[r] = applied
