@@ -266,3 +266,47 @@ def test_a_saved_touchdown_run_loads_with_its_touchdowns(tmp_path):
     # each pair's phase at the end: held on its deck after the soft touchdown, saved and loaded
     np.testing.assert_array_equal(r.sample_summary.phases, [LANDED])
     np.testing.assert_array_equal(loaded.sample_summary.phases, [LANDED])
+
+
+def test_stop_at_touchdown_ends_the_run_at_the_last_soft_touchdown():
+    # landing.stop: touchdown: the same run as to t_end up to the last pair's soft touchdown,
+    # ended there (status landed, the message says where and why), nothing flown after it
+    s = scenarios.paper_realizable().with_updates(landing={"mode": "touchdown"})
+    full = uavland.simulate(s, max_points=None)
+    stopped = uavland.simulate(
+        s.with_updates(landing={"mode": "touchdown", "stop": "touchdown"}), max_points=None
+    )
+    last = max(p.touchdown_time for p in full.metrics.pairs)
+    assert stopped.status is Status.LANDED, stopped.message
+    assert "landing.stop: touchdown" in stopped.message and "every pair landed" in stopped.message
+    assert stopped.t_final == last < full.t_final
+    for a, b in zip(full.metrics.pairs, stopped.metrics.pairs, strict=True):
+        assert (a.touchdown_time, a.touchdown_kind, a.touchdown_offset) == (
+            b.touchdown_time,
+            b.touchdown_kind,
+            b.touchdown_offset,
+        )
+    # every control sample before the stop is the full run's, bit for bit
+    k = stopped.t.size - 1
+    assert np.array_equal(stopped.t[:k], full.t[:k])
+    assert np.array_equal(stopped.y[:k], full.y[:k])
+    # the state where it stopped: every UAV on its deck plane
+    for i in range(s.n):
+        rel = stopped.uav_pos[-1, i] - stopped.platform_pos[-1, i]
+        reach = s.pairs[i].uav.radius + s.pairs[i].platform.radius
+        assert abs(rel[2] - reach) <= 1e-9 * reach
+
+
+def test_stop_at_touchdown_runs_to_t_end_when_a_pair_does_not_land():
+    r = uavland.simulate(_drop(stop="touchdown").with_updates(simulation={"t_end": 2.0}))
+    assert r.status is Status.MAX_TIME and r.t_final == 2.0, r.message
+
+
+def test_stop_at_touchdown_needs_touchdown_mode(tmp_path):
+    data = scenarios.car_on_road().model_dump(mode="json", exclude_none=True)
+    data["landing"] = {"mode": "hover", "stop": "touchdown"}
+    data["pairs"][0]["platform"].pop("motion")
+    proc = validate_file(tmp_path, data)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "landing.stop: stop: touchdown needs landing.mode: touchdown" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

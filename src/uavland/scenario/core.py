@@ -132,6 +132,8 @@ def check_landing(scenario) -> None:
     _check_safety(scenario, sampled)
     if scenario.landing.touchdown and not sampled:
         raise ScenarioError("landing.mode", "touchdown needs a sampled controller (control.rate)")
+    if scenario.landing.stop == "touchdown" and not scenario.landing.touchdown:
+        raise ScenarioError("landing.stop", "stop: touchdown needs landing.mode: touchdown")
     for i, pair in enumerate(scenario.pairs):
         motion = pair.platform.motion
         if motion is None:

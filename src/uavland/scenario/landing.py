@@ -15,7 +15,10 @@ deck is quiescent (a ship's deck: ``quiescent``); the UAV is then held on the de
 with it for the rest of the run (its law is off). A *hard* touchdown ends the run
 (``Status.HARD_LANDING``), so does meeting the deck's plane just outside the disc
 (``Status.MISSED_DECK``) or striking the platform's side (``Status.COLLISION``). A final
-descent brings the UAV down in finite time (:class:`Descent`). docs/model.md, "Touchdown", says
+descent brings the UAV down in finite time (:class:`Descent`). ``stop: touchdown`` ends the run
+at the last pair's soft touchdown (``Status.LANDED``, its message says where it stopped)
+instead of carrying the landed UAVs on to t_end: the studies' cheaper question "did every pair
+land", with no metric of what happens after (platforms reaching their targets). docs/model.md, "Touchdown", says
 what the phase does to L.
 
 Defaults and where they come from: a descent at 0.3 m/s (ArduPilot's final LAND_SPEED is
@@ -100,6 +103,9 @@ class Landing(_Frozen):
     max_tilt: Positive = 15.0  # deg, 6-DoF plants
     descent: Descent = Descent()
     quiescent: Quiescent = Quiescent()
+    # t_end: the run goes on to t_end (the landed UAVs carried on their decks); touchdown:
+    # touchdown mode only, the run ends at the last pair's soft touchdown
+    stop: Literal["t_end", "touchdown"] = "t_end"
 
     @property
     def touchdown(self) -> bool:

@@ -13,7 +13,8 @@ and the pre-flight findings into (status, message). The priority, highest first:
    included), at a touchdown outside the soft limits, where a UAV met its deck's plane beside
    the deck (touchdown mode), or where a vehicle's plant failed or was held at full thrust.
 4. ``ENVELOPE_EXCEEDED``: the run reached t_end over a vehicle limit.
-5. ``LANDED`` (every pair landed) / ``MAX_TIME`` (t_end reached, a pair not landed).
+5. ``LANDED`` (every pair landed; with ``landing.stop: touchdown`` the run may end at the last
+   soft touchdown, and its message says so) / ``MAX_TIME`` (t_end reached, a pair not landed).
 
 Notes that do not change the status are appended to the message: a sampled run whose L rose
 (its continuous-time guarantee does not hold there; in touchdown mode the rise before the
@@ -37,7 +38,7 @@ __all__ = ["Status", "Preflight", "preflight", "classify"]
 class Status(str, Enum):
     """How a run ended."""
 
-    LANDED = "landed"  # reached t_end and every pair is landed
+    LANDED = "landed"  # reached t_end (or landing.stop's last touchdown), every pair landed
     MAX_TIME = "max_time"  # reached t_end, at least one pair not landed
     COLLISION = "collision"  # a body touched an obstacle or another body; stopped there
     OUT_OF_BOUNDS = "out_of_bounds"  # a body touched a workspace wall; stopped there
@@ -104,6 +105,8 @@ def _ended(out: RunOutput, metrics) -> tuple[Status, str]:
         return Status.PLANT_FAILED, out.message
     if out.outcome is Outcome.PLANT_SATURATED:
         return Status.PLANT_SATURATED, out.message
+    if out.outcome is Outcome.ALL_LANDED and metrics.all_landed:
+        return Status.LANDED, f"{out.message}; every pair landed"
     if metrics.all_landed:
         return Status.LANDED, "reached t_end; every pair landed"
     waiting = [str(p.pair) for p in metrics.pairs if not p.landed]

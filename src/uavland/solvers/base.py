@@ -71,6 +71,7 @@ class Outcome(str, Enum):
     """How a back-end's integration ended."""
 
     REACHED_END = "reached_end"  # t_end reached
+    ALL_LANDED = "all_landed"  # stopped at the last pair's soft touchdown (landing.stop)
     CONTACT = "contact"  # stopped at a contact; RunOutput.contact names it
     HARD_LANDING = "hard_landing"  # stopped at a touchdown outside the soft limits
     MISSED_DECK = "missed_deck"  # stopped where a UAV met its deck's plane beside the deck

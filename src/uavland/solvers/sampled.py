@@ -230,6 +230,7 @@ def _touchdown_inputs(scenario, x0: np.ndarray, t_end: float):
             ]
         ),
         np.array([math.radians(q.roll), math.radians(q.pitch), q.heave_rate]),
+        landing.stop == "touchdown",
     )
     motion = sk.Motion(*_tracks(scenario, t_end))
     records = np.full((n, tdk.RECORD_WIDTH), np.nan)
@@ -546,6 +547,12 @@ class SampledBackend(Backend):
             outcome, message = _touchdown_failure(status, inputs.landing.records, t_stop)
         elif status in (sk.PLANT_FAILED, sk.PLANT_SATURATED):
             outcome, message = _plant_failure(status, inputs, t_stop)
+        elif status == sk.ALL_LANDED:
+            outcome = Outcome.ALL_LANDED
+            message = (
+                f"stopped at t = {t_stop:.6g}, the last pair's soft touchdown (landing.stop: "
+                f"touchdown; t_end {problem.t_end:g} not flown)"
+            )
         return RunOutput(
             t=t,
             y=y,

@@ -72,6 +72,7 @@ __all__ = [
     "FILTER",
     "Hook",
     "propagate",
+    "ALL_LANDED",
     "CONTACT",
     "DIVERGED",
     "HARD_LANDING",
@@ -158,7 +159,8 @@ class Draws(NamedTuple):
 class Deck(NamedTuple):
     """Touchdown mode: on or off; per pair the deck's radius and the largest soft offset (n,)
     m; the soft limits (4,) (vertical, horizontal m/s, tilt rad), the descent (5,) and the
-    quiescent deck's limits (3,) of :mod:`~uavland.solvers.touchdown`."""
+    quiescent deck's limits (3,) of :mod:`~uavland.solvers.touchdown`; stop: end the run at
+    the last pair's soft touchdown (``landing.stop: touchdown``)."""
 
     touchdown: bool
     deck_radius: np.ndarray
@@ -166,6 +168,7 @@ class Deck(NamedTuple):
     limits: np.ndarray
     descent: np.ndarray
     quiet: np.ndarray
+    stop: bool
 
 
 class Motion(NamedTuple):
@@ -286,6 +289,7 @@ REBUILD = 3  # the interaction radius's pair lists are stale: rebuild them, then
 FILTER = 9  # sample k's commands are in the Hook: filter them in Python, then go on from k
 HARD_LANDING, MISSED_DECK = 4, 5  # a touchdown outside the soft limits, or beside the deck
 DECK = 6  # an interval's event: a deck crossing (never returned)
+ALL_LANDED = 10  # landing.stop: touchdown, and the last pair touched down softly: stopped there
 _BRACKETS = 32  # sub-intervals of the bracketed search with drag
 _BISECTIONS = 80
 
@@ -597,7 +601,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
     buffer, history_x, history_f, applied, gust = state
     noise, gust_noise, drop_u = draws
     Y, A, rate_fix, head, stride, P = record
-    touch, deck_radius, max_offset, limits, descent, quiet = deck
+    touch, deck_radius, max_offset, limits, descent, quiet, stop = deck
     own, tracks, track_t0, track_dt = motion
     phase, held_offset, touchdowns = landing
     quads, q_vehicle, q_control, max_saturation, cars_on, car = plants
@@ -811,6 +815,8 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
                 return MISSED_DECK, k, t_k + t_in
             _land(x, n, who, phase, held_offset, applied, forcing, kd_eff)
             tr.landing_phase(track, t_k + t_in)
+            if stop and _all_landed(phase, n):
+                return ALL_LANDED, k, t_k + t_in
             if t_in >= tau:
                 break
         if sensed:
@@ -996,6 +1002,15 @@ def _carried(n, own, known_accel, phase, kd, kd_eff, applied, forcing):
             for a in range(3):
                 applied[i, a] = 0.0
                 forcing[i, a] = forcing[p, a]
+
+
+@jit
+def _all_landed(phase, n):
+    """Every pair's UAV held on its deck."""
+    for i in range(n):
+        if phase[i] != tdk.LANDED:
+            return False
+    return True
 
 
 @jit
