@@ -1,0 +1,127 @@
+"""Thousand-trial robustness studies, this tree against an older commit, side by side.
+
+    python benchmarks/study_speed.py [--trials 1000] [--reps 1] [--base f8416e5]
+
+Each case is ``uavland robustness FILE --trials N -q --workers 2`` run as a new user runs it
+(a fresh process: imports and numba's cache load included), from a checkout of ``--base``
+(``git archive``) and from this tree, interleaved ``--reps`` times, with one numba cache
+folder warmed first for both. The cases:
+
+* ``disturbed``: examples/paper-realizable-disturbed.yaml (issue 33: 400 s at 50 Hz, sensor
+  noise and gusts, trials differing in their seeds);
+* ``quadrotor``: examples/paper-realizable-quadrotor.yaml with initial positions jittered by
+  0.2 m and gains within 5 % (issue 30's closed-loop study: two Crazyflies on two cars);
+* ``quadrotor, stop at touchdown``: the same with ``landing.stop: touchdown`` (this tree only:
+  the option is new), each trial ended at its last soft touchdown.
+
+Where both trees run a case their tables must be equal (every column but wall_s; checked).
+Prints the numbers and saves benchmarks/study_speed.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from trial_cost import _checkout, _table  # noqa: E402
+
+QUAD = ROOT / "examples" / "paper-realizable-quadrotor.yaml"
+JITTER = ["--jitter-uav", "0.2", "--jitter-platform", "0.2", "--gain-scale", "0.05"]
+
+
+def _stopped_copy(where: Path) -> Path:
+    """The quadrotor example with ``landing.stop: touchdown``."""
+    data = yaml.safe_load(QUAD.read_text())
+    data["landing"]["stop"] = "touchdown"
+    path = where / "paper-realizable-quadrotor-stop.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _study(src: Path, scenario: Path, flags: list, out: Path, trials: int, env: dict) -> dict:
+    argv = [sys.executable, "-m", "uavland.cli", "robustness", str(scenario), "--trials",
+            str(trials), "--out", str(out), "-q", "--workers", "2", *flags]  # fmt: skip
+    load = os.getloadavg()[0]
+    start = time.perf_counter()
+    proc = subprocess.run(argv, env={**env, "PYTHONPATH": str(src)}, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr[-2000:])
+    printed = re.search(r"(\d+) trials in ([0-9.]+) s", proc.stdout)
+    return {
+        "wall_s": wall,
+        "study_s": float(printed.group(2)),
+        "load_average_1min_before": load,
+        "load_average_1min_after": os.getloadavg()[0],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=1000)
+    parser.add_argument("--reps", type=int, default=1)
+    parser.add_argument("--base", default="f8416e5", help="commit of the old path")
+    parser.add_argument("--json", default="study_speed", help="benchmarks/NAME.json")
+    args = parser.parse_args()
+    result: dict = {"cpu_count": os.cpu_count(), "trials": args.trials, "base": args.base}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "numba"))
+        trees = {"old": _checkout(args.base, tmp), "new": ROOT / "src"}
+        cases = {
+            "disturbed": (ROOT / "examples" / "paper-realizable-disturbed.yaml", [], trees),
+            "quadrotor": (QUAD, JITTER, trees),
+            "quadrotor, stop at touchdown": (_stopped_copy(tmp), JITTER, {"new": trees["new"]}),
+        }
+        for c, (scenario, flags, where) in enumerate(cases.values()):
+            for name, src in where.items():  # compile / load the kernels into the shared cache
+                _study(src, scenario, flags, tmp / f"warm-{c}-{name}", 4, env)
+        runs: dict = {case: {name: [] for name in where} for case, (_, _, where) in cases.items()}
+        for rep in range(args.reps):
+            for c, (case, (scenario, flags, where)) in enumerate(cases.items()):
+                names = list(where) if rep % 2 == 0 else list(where)[::-1]
+                for name in names:
+                    out = tmp / f"{c}-{name}-{rep}"
+                    runs[case][name].append(
+                        _study(where[name], scenario, flags, out, args.trials, env)
+                    )
+                    print(f"  {case}, {name}, rep {rep}: {runs[case][name][-1]}", flush=True)
+        equal = {
+            case: _table(tmp / f"{c}-old-0" / "trials.csv")
+            == _table(tmp / f"{c}-new-0" / "trials.csv")
+            for c, (case, (_, _, where)) in enumerate(cases.items())
+            if "old" in where
+        }
+        statuses = {}
+        for c, case in enumerate(cases):
+            rows = _table(tmp / f"{c}-new-0" / "trials.csv")
+            counts: dict = {}
+            for row in rows:
+                counts[row["status"]] = counts.get(row["status"], 0) + 1
+            statuses[case] = counts
+    result["runs"] = runs
+    result["tables_equal"] = equal
+    result["status_counts_new"] = statuses
+    for case, by_tree in runs.items():
+        for name, reps in by_tree.items():
+            walls = [r["wall_s"] for r in reps]
+            print(f"{case}, {name}: {args.trials} trials, wall {min(walls):.1f}-{max(walls):.1f} s")
+    print("tables equal:", equal)
+    (HERE / f"{args.json}.json").write_text(json.dumps(result, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
