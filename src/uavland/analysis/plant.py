@@ -31,6 +31,9 @@ def plant_summary(result) -> dict | None:
     if plant.uav.model == "quadrotor":
         w_max = plant.uav.quadrotor_params().rotor_speed_max
         out["vehicle"] = plant.uav.vehicle_name
+        out["uav_dynamics"] = plant.uav.dynamics  # compiled, or RotorPy's own Multirotor
+        if plant.uav.dynamics == "rotorpy":
+            out["rotorpy_integrator"] = plant.uav.integrator_kwargs or {"method": "RK45"}
         out["uavs"] = [
             {
                 "uav": i,

@@ -281,6 +281,8 @@ def summary_lines(result: Result, out: Path, wall: float) -> list[str]:
         lines.append(f"  pairing auto (UAV -> platform in the file): {pairs}")
     if result.scenario.platform_motion == "planar":
         lines.append("  platform_motion planar: every platform held at its initial height")
+    if not result.scenario.plant.point_mass:
+        lines.append(f"  plant: {result.scenario.plant.description}")
     shown = m.pairs if len(m.pairs) <= 12 else m.pairs[:10]
     for p in shown:
         landed = f"landed at t = {p.landing_time:.6g} s" if p.landed else "not landed"

@@ -49,6 +49,7 @@ from uavland.plants.quadrotor_control import (
     C_KD_ATT,
     C_KP_ATT,
     C_MAX_STEP,
+    C_ROTORPY,
     C_TAN_MAX_TILT,
     C_THRUST_MAX,
     LIMIT_FLOOR,
@@ -126,6 +127,7 @@ __all__ = [
     "hover_state",
     "rotorpy_pair",
     "fly_interval_rotorpy",
+    "fly_interval_rotorpy_into",
     "GRAVITY",
     "NUM_ROTORS",
     "S_X",
@@ -165,6 +167,7 @@ __all__ = [
     "C_THRUST_MAX",
     "C_INNER_RATE",
     "C_MAX_STEP",
+    "C_ROTORPY",
     "NC",
     "LIMIT_FLOOR",
     "LIMIT_TILT",
@@ -492,23 +495,79 @@ def rotorpy_pair(
 def fly_interval_rotorpy(
     vehicle, controller, state: dict, a_cmd, yaw: float, tau: float, wind, c: np.ndarray
 ) -> dict:
-    """:func:`fly_interval` with RotorPy doing the work: at each inner step the limits of
-    :func:`thrust_vector` (``c`` from ``LowLevelSettings.pack``), then ``SE3Control.update`` with
-    flat outputs x = state x, x_dot = state v, x_ddot = the limited command (so its position and
-    velocity terms vanish), then ``Multirotor.step`` over the inner step. ``vehicle``,
-    ``controller`` from :func:`rotorpy_pair`; ``state`` RotorPy's state dict; ``wind`` (k, 3)
-    m/s as in :func:`fly_interval`. Returns the state dict at the interval's end."""
+    """:func:`fly_interval` with RotorPy doing the work, on RotorPy's state dicts:
+    :func:`fly_interval_rotorpy_into` from ``state`` (RotorPy's state dict), its end state
+    returned as one. ``vehicle``, ``controller`` from :func:`rotorpy_pair`; ``wind`` (k, 3) m/s
+    as in :func:`fly_interval`; ``c`` from ``LowLevelSettings.pack``."""
+    out, report = np.empty(NS), np.empty(NREP)
+    s = pack_state(**state)
+    fly_interval_rotorpy_into(vehicle, controller, s, a_cmd, yaw, tau, wind, c, out, report)
+    return unpack_state(out)
+
+
+def fly_interval_rotorpy_into(
+    vehicle, controller, s, a_cmd, yaw: float, tau: float, wind, c, out, report
+) -> int:
+    """:func:`fly_interval`'s contract (the same arguments but the vehicle and controller, the
+    same ``out``, ``report`` and status) with RotorPy doing the work: at each inner step the
+    limits of :func:`thrust_vector` (``c`` from ``LowLevelSettings.pack``), then
+    ``SE3Control.update`` with flat outputs x = state x, x_dot = state v, x_ddot = the limited
+    command (so its position and velocity terms vanish), then ``Multirotor.step`` over the inner
+    step. The report's rotor limits are read from SE3Control's ``cmd_motor_speeds`` against the
+    limits ``Multirotor.step`` clips them to, the thrust from its ``cmd_thrust``."""
+    report[:] = 0.0
+    out[:] = s
+    if not np.all(np.isfinite(s)):
+        return STATUS_NONFINITE
+    if not tau > 0.0:
+        return STATUS_OK
     n = max(1, int(round(tau * c[C_INNER_RATE])))
     h = tau / n
     wind = np.asarray(wind, dtype=float).reshape(-1, 3)
-    a_cmd = np.asarray(a_cmd, dtype=float)
     f = np.empty(3)
-    thrust_vector(a_cmd, c, f)  # a_cmd is held, and so is its limited form
+    flags = thrust_vector(np.asarray(a_cmd, dtype=float), c, f)  # a_cmd is held, so are these
     x_ddot = f - np.array([0.0, 0.0, GRAVITY])
+    report[R_MAX_TILT] = tilt_angle(s)
+    if report[R_MAX_TILT] > 0.5 * math.pi:
+        return STATUS_FLIPPED
+    lo, hi = vehicle.rotor_speed_min, vehicle.rotor_speed_max
+    work, status = np.array(s, dtype=float), STATUS_OK
     for i in range(n):
-        state = dict(state)
+        state = unpack_state(work)
         state["wind"] = wind[(i * wind.shape[0]) // n].copy()
         flat = {"x": state["x"], "x_dot": state["v"], "x_ddot": x_ddot, "yaw": yaw, "yaw_dot": 0.0}
         control = controller.update(0.0, state, flat)
-        state = vehicle.step(state, control, h)
-    return state
+        raw = np.asarray(control["cmd_motor_speeds"], dtype=float)
+        step_flags = flags | (LIMIT_ROTOR if np.any((raw < lo) | (raw > hi)) else 0)
+        for bit, slot in _LIMIT_SLOTS:
+            if step_flags & bit:
+                report[slot] += h
+        report[R_MAX_CMD] = raw.max() if i == 0 else max(report[R_MAX_CMD], raw.max())
+        report[R_MIN_CMD] = raw.min() if i == 0 else min(report[R_MIN_CMD], raw.min())
+        report[R_A_DES : R_A_DES + 3] = x_ddot
+        report[R_THRUST] = float(control["cmd_thrust"])
+        work = pack_state(**vehicle.step(state, control, h))
+        report[R_INNER_STEPS] = i + 1
+        if not np.all(np.isfinite(work)):
+            status = STATUS_NONFINITE
+            break
+        out[:] = work
+        report[R_TIME] = (i + 1) * h
+        tilt = tilt_angle(work)
+        report[R_MAX_TILT] = max(report[R_MAX_TILT], tilt)
+        report[R_PEAK_ROTOR] = max(report[R_PEAK_ROTOR], work[S_ROTOR:NS].max())
+        report[R_PEAK_SPEED] = max(report[R_PEAK_SPEED], np.abs(work[S_V : S_V + 3]).max())
+        report[R_PEAK_RATE] = max(report[R_PEAK_RATE], np.abs(work[S_W : S_W + 3]).max())
+        if tilt > 0.5 * math.pi:
+            status = STATUS_FLIPPED
+            break
+    return status
+
+
+# the limit bits of rotor_command and the report slot that times each
+_LIMIT_SLOTS = (
+    (LIMIT_FLOOR, R_T_FLOOR),
+    (LIMIT_TILT, R_T_TILT),
+    (LIMIT_THRUST_MAX, R_T_THRUST_MAX),
+    (LIMIT_ROTOR, R_T_ROTOR),
+)

@@ -38,6 +38,7 @@ __all__ = [
     "C_THRUST_MAX",
     "C_INNER_RATE",
     "C_MAX_STEP",
+    "C_ROTORPY",
     "NC",
     "LIMIT_FLOOR",
     "LIMIT_TILT",
@@ -78,7 +79,8 @@ C_FLOOR = 3  # m/s^2, least vertical specific thrust commanded
 C_THRUST_MAX = 4  # m/s^2, most specific thrust (all rotors at rotor_speed_max) / mass
 C_INNER_RATE = 5  # Hz, attitude loop rate inside fly_interval
 C_MAX_STEP = 6  # s, largest RK4 step
-NC = 7
+C_ROTORPY = 7  # the run's RotorPy fleet flying the UAVs (uavland.plants.rotorpy_loop); 0: compiled
+NC = 8
 
 # Limit flags (bits of rotor_command's return value).
 LIMIT_FLOOR = 1  # vertical command below the floor: a downward command the thrust cannot give

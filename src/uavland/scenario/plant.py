@@ -5,7 +5,9 @@ point mass (``point-mass``, the default: the paper's model) or a 6-DoF quadrotor
 (``quadrotor``: :mod:`uavland.plants.quadrotor`, RotorPy's Multirotor compiled, one of RotorPy's
 shipped vehicles or a file of its ``quad_params`` (:class:`VehicleParams`), flown by a
 differential-flatness thrust and attitude map with RotorPy SE3Control's attitude law, tilt and
-thrust limits, rotor-speed limits and first-order motors); each platform a point mass or a car
+thrust limits, rotor-speed limits and first-order motors; with ``dynamics: rotorpy`` RotorPy's
+own Multirotor and SE3Control fly it instead, :mod:`uavland.plants.rotorpy_loop`, a check of the
+compiled plant); each platform a point mass or a car
 (``car``: a kinematic bicycle with steering-angle, steering-rate, speed and acceleration limits,
 whose own low-level loop turns the law's acceleration command into speed and steering). At each
 control sample the law computes accelerations from the plants' measured translational states;
@@ -21,10 +23,17 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from uavland.fileformat import FieldError, suggest
-from uavland.plants.quadrotor_params import QUAD_PARAMS, force_to_wrench
+from uavland.plants.quadrotor_params import QUAD_PARAMS, force_to_wrench, quad_params
 from uavland.scenario.numbers import Positive
 from uavland.scenario.vehicle_file import (
     check_quad_params,
@@ -33,7 +42,15 @@ from uavland.scenario.vehicle_file import (
     read_quad_params,
 )
 
-__all__ = ["Plant", "UavPlant", "VehicleParams", "PlatformPlant", "CarLimits", "VEHICLES"]
+__all__ = [
+    "Plant",
+    "UavPlant",
+    "VehicleParams",
+    "RotorPyIntegrator",
+    "PlatformPlant",
+    "CarLimits",
+    "VEHICLES",
+]
 
 VEHICLES = tuple(QUAD_PARAMS)  # the shipped names
 _FIELD = "plant.uav.vehicle"
@@ -103,6 +120,16 @@ def _vehicle(value: object, base: Path | None) -> object:
     return VehicleParams(name=path.stem, source=str(path), quad_params=params)
 
 
+class RotorPyIntegrator(_Frozen):
+    """The solve_ivp settings of RotorPy's ``Multirotor.step`` (its ``integrator_kwargs``) for
+    ``dynamics: rotorpy``: ``method`` one of solve_ivp's, ``rtol``, ``atol`` (solve_ivp's
+    defaults). Left out, RotorPy's own choice: RK45 at solve_ivp's defaults."""
+
+    method: Literal["RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA"] = "RK45"
+    rtol: Positive = 1e-3
+    atol: Positive = 1e-6
+
+
 class UavPlant(_Frozen):
     """A UAV's plant: ``model`` point-mass or quadrotor; for a quadrotor, ``vehicle`` (one of
     RotorPy's shipped parameter sets, :data:`VEHICLES`, or a .yaml/.yml/.json file of RotorPy
@@ -114,7 +141,10 @@ class UavPlant(_Frozen):
     ``max_step`` (s): the largest RK4 step of its dynamics (None: a fifth of the motor time
     constant, where the compiled plant equals RotorPy to 1e-6 m over 10 s; one step per
     attitude-loop step is about three times faster and, for a Crazyflie, still within 1e-4 m:
-    docs/practice.md)."""
+    docs/practice.md). ``dynamics``: ``compiled`` (the compiled plant) or ``rotorpy`` (RotorPy's
+    own Multirotor and SE3Control fly each interval, :mod:`uavland.plants.rotorpy_loop`: a check
+    of the compiled plant, hundreds of times slower), with ``rotorpy_integrator`` its solve_ivp
+    settings (:class:`RotorPyIntegrator`; None: RotorPy's RK45)."""
 
     model: Literal["point-mass", "quadrotor"] = "point-mass"
     vehicle: str | VehicleParams = "crazyflie"
@@ -122,12 +152,30 @@ class UavPlant(_Frozen):
     max_tilt: Positive = 45.0
     max_saturation_time: Positive = 2.0
     max_step: Positive | None = None
+    dynamics: Literal["compiled", "rotorpy"] = "compiled"
+    rotorpy_integrator: RotorPyIntegrator | None = None
 
     @field_validator("vehicle", mode="before")
     @classmethod
     def _read_vehicle(cls, value, info):
         base = (info.context or {}).get("base_dir")
         return _vehicle(value, None if base is None else Path(base))
+
+    @model_validator(mode="after")
+    def _rotorpy(self):
+        if self.dynamics == "rotorpy":
+            if self.model != "quadrotor":
+                raise FieldError(
+                    "plant.uav.dynamics", f"rotorpy flies quadrotors, not model {self.model!r}"
+                )
+            from uavland.plants.rotorpy_loop import rotorpy_missing
+
+            missing = rotorpy_missing()
+            if missing:
+                raise FieldError("plant.uav.dynamics", f"rotorpy {missing}")
+        elif self.rotorpy_integrator is not None:
+            raise FieldError("plant.uav.rotorpy_integrator", "only with dynamics: rotorpy")
+        return self
 
     @property
     def vehicle_name(self) -> str:
@@ -142,6 +190,29 @@ class UavPlant(_Frozen):
             return QuadrotorParams.shipped(self.vehicle)
         v = self.vehicle
         return QuadrotorParams.from_quad_params(v.quad_params, name=v.name)
+
+    def rotorpy_quad_params(self) -> dict:
+        """The vehicle as RotorPy's ``quad_params`` (arrays as RotorPy reads them)."""
+        if isinstance(self.vehicle, str):
+            return quad_params(self.vehicle)
+        return check_quad_params(self.vehicle.quad_params, self.vehicle.name)
+
+    @property
+    def integrator_kwargs(self) -> dict | None:
+        """``rotorpy_integrator`` as RotorPy's ``integrator_kwargs`` (None: its default)."""
+        i = self.rotorpy_integrator
+        return None if i is None else {"method": i.method, "rtol": i.rtol, "atol": i.atol}
+
+    @property
+    def description(self) -> str:
+        """One line: the model, and for a quadrotor its vehicle and what flies its dynamics."""
+        if self.model != "quadrotor":
+            return self.model
+        if self.dynamics == "compiled":
+            return f"quadrotor {self.vehicle_name} (compiled dynamics)"
+        i = self.rotorpy_integrator
+        how = "RK45" if i is None else f"{i.method} rtol {i.rtol:g} atol {i.atol:g}"
+        return f"quadrotor {self.vehicle_name} (RotorPy's Multirotor and SE3Control, {how})"
 
 
 class CarLimits(_Frozen):
@@ -175,3 +246,8 @@ class Plant(_Frozen):
     def point_mass(self) -> bool:
         """True for the paper's plants (every body a point mass)."""
         return self.uav.model == "point-mass" and self.platform.model == "point-mass"
+
+    @property
+    def description(self) -> str:
+        """One line naming each kind of body's plant (and a quadrotor's vehicle and dynamics)."""
+        return f"UAVs {self.uav.description}; platforms {self.platform.model}"

@@ -1,8 +1,10 @@
 """Compiled plants of the sampled loop: quadrotors and cars flying the held commands.
 
 Over a control interval of tau seconds each flying quadrotor UAV flies its 6-DoF plant
-(:func:`uavland.plants.quadrotor.fly_interval`: the attitude loop at its inner rate, RK4) with
-the law's command held, and each car platform drives its kinematic bicycle in steps of
+(:func:`uavland.plants.quadrotor.fly_interval`: the attitude loop at its inner rate, RK4; with
+``dynamics: rotorpy``, a controller vector whose ``C_ROTORPY`` slot names a RotorPy fleet, RotorPy's
+own Multirotor and SE3Control through a ``numba.objmode`` block, :mod:`uavland.plants.rotorpy_loop`)
+with the law's command held, and each car platform drives its kinematic bicycle in steps of
 ``car[CAR_STEP]`` with its own low-level loop (:func:`_drive`). For the loop's exact event
 search (contacts, the deck) such a body's path over the interval is the quadratic through its
 start state with its mean acceleration over the interval, (v_end - v_start) / tau; at the
@@ -21,10 +23,12 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
-from uavland.compiled.jit import jit
+from uavland.compiled.jit import jit, njit
 from uavland.plants.quadrotor_control import (
+    C_ROTORPY,
     R_MAX_TILT,
     R_PEAK_RATE,
     R_PEAK_ROTOR,
@@ -45,6 +49,7 @@ from uavland.plants.quadrotor_dynamics import (
     S_X,
     tilt_angle,
 )
+from uavland.plants.rotorpy_loop import fly_fleet_interval
 
 __all__ = [
     "PLANT_WIDTH",
@@ -111,13 +116,25 @@ def fly_quads(x, n, tau, command, wind, qp, qc, S, S_next, phase, forcing, kd_ef
             continue
         for k in range(3):
             a[k] = command[i, k]
-        status = fly_interval(S[i], a, 0.0, tau, wind, qp, qc, S_next[i], rep[i])
+        if qc[C_ROTORPY] > 0.0:  # dynamics: rotorpy
+            status = _fly_rotorpy(qc[C_ROTORPY], i, S[i], a, tau, wind, qc, S_next[i], rep[i])
+        else:
+            status = fly_interval(S[i], a, 0.0, tau, wind, qp, qc, S_next[i], rep[i])
         if status != STATUS_OK:
             return status, i
         kd_eff[i] = 0.0
         for k in range(3):
             forcing[i, k] = (S_next[i, S_V + k] - S[i, S_V + k]) / tau
     return STATUS_OK, -1
+
+
+@njit(error_model="numpy")  # not nogil: the block below runs Python, under the GIL
+def _fly_rotorpy(fleet, i, s, a, tau, wind, qc, out, rep):
+    """UAV i's interval flown by RotorPy's own Multirotor and SE3Control (its fleet's pair,
+    :func:`uavland.plants.rotorpy_loop.fly_fleet_interval`): fly_interval's outputs."""
+    with nb.objmode(status="int64"):
+        status = fly_fleet_interval(fleet, i, s, a, tau, wind, qc, out, rep)
+    return status
 
 
 @jit

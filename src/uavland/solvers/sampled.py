@@ -263,6 +263,11 @@ def _plant_inputs(scenario, x0: np.ndarray, own: np.ndarray):
             max_step=plant.uav.max_step,
         )
         vehicle, control = params.pack(), settings.pack(params)
+        if plant.uav.dynamics == "rotorpy":  # RotorPy's own Multirotor flies the UAVs
+            from uavland.plants.rotorpy_loop import attach_fleet
+
+            u = plant.uav
+            attach_fleet(control, u.rotorpy_quad_params(), settings, n, u.integrator_kwargs)
         for i in range(n):
             S[i] = quad.hover_state(params, blocks[i, 0], blocks[i, 1])
     c = plant.platform.car

@@ -352,6 +352,8 @@ def _summary_html(result) -> str:
         ),
         ("landing test", _landing_test(result)),
     ]
+    if not result.scenario.plant.point_mass:
+        rows.insert(4, ("plant", html.escape(result.scenario.plant.description)))
     if result.contact_time is not None:
         rows.append(("contact at", f"{result.contact_time:.6g} s"))
     head = "".join(f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in rows)
