@@ -18,8 +18,8 @@ with it for the rest of the run (its law is off). A *hard* touchdown ends the ru
 descent brings the UAV down in finite time (:class:`Descent`). ``stop: touchdown`` ends the run
 at the last pair's soft touchdown (``Status.LANDED``, its message says where it stopped)
 instead of carrying the landed UAVs on to t_end: the studies' cheaper question "did every pair
-land", with no metric of what happens after (platforms reaching their targets). docs/model.md, "Touchdown", says
-what the phase does to L.
+land", with no metric of what happens after (platforms reaching their targets).
+docs/model.md, "Touchdown", says what the phase does to L.
 
 Defaults and where they come from: a descent at 0.3 m/s (ArduPilot's final LAND_SPEED is
 0.5 m/s, PX4's MPC_LAND_SPEED 0.7 m/s); a soft touchdown within 1 m/s vertical (the hard-landing
