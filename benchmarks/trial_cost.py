@@ -154,7 +154,7 @@ def loop_parts() -> dict:
     rp, rv, eta, oc, ro, cross = inputs.geometry
     kd, n = inputs.plant.kd, inputs.n
     law, contact, propagate = sk._law, sk._earliest_contact, sk.propagate
-    force_into, work_of = forces._force_parts_into, forces.force_with_work
+    force_into, work_of = forces.force_parts_into, forces.force_with_work
 
     @numba.njit
     def h_law(Y, n, code, args, pairs, cut, delta, held):

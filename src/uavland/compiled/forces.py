@@ -300,7 +300,7 @@ def _owner_force(x, i, n, law, e, d, Ap, Av, f):
 
 @inline
 def force_with_work(n):
-    """The work arrays of :func:`_force_parts_into`, which overwrites all eight: (f (2 n, 3),
+    """The work arrays of :func:`force_parts_into`, which overwrites all eight: (f (2 n, 3),
     L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3)). A caller that evaluates the force at
     many states (the diagnostics, CVODE's RHS callback) makes them once: eight small
     allocations cost about as much as a third of Table I's force."""
@@ -320,7 +320,7 @@ def force_parts(
     the all-pairs row sums of both kinds when already computed (``threaded._pair_rows_par``,
     the same numbers as ``allpairs._pair_row``'s), else :data:`NO_ROWS` (shape (2, 0, 4))."""
     work = force_with_work(n)
-    _force_parts_into(
+    force_parts_into(
         x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut,
         with_parts, rows, work,
     )  # fmt: skip
@@ -328,7 +328,7 @@ def force_parts(
 
 
 @inline
-def _force_parts_into(
+def force_parts_into(
     x, n, law, rp, rv, tgt, eta, oc, ro, beta, gamma, alpha, vs, zeta, psi, pairs, cut, with_parts,
     rows, work,
 ):  # fmt: skip
@@ -455,7 +455,7 @@ def rhs_into_work(
     compiled RHS callback keeps one set for the whole run)."""
     relative = law == 2
     law = 0 if relative else law  # the relative law is assembled from the exact gradient
-    _force_parts_into(
+    force_parts_into(
         x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pairs, cut, False, rows, work
     )
     f = work[0]

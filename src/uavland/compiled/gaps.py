@@ -6,7 +6,7 @@ import numba as nb
 import numpy as np
 
 from uavland.compiled.bundles import PLATFORM, UAV
-from uavland.compiled.forces import NO_ROWS, _force_parts_into, force_with_work, relative_kinetic
+from uavland.compiled.forces import NO_ROWS, force_parts_into, force_with_work, relative_kinetic
 from uavland.compiled.jit import inline, jit, pjit
 from uavland.compiled.pairs import _move2
 from uavland.compiled.threaded import PAIR_CHUNKS
@@ -235,12 +235,12 @@ def _diagnostics(Y, n, law, delta, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze,
     pk = work[1]
     for k in range(T):
         x = Y[k]
-        _force_parts_into(x, n, 0, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut,
+        force_parts_into(x, n, 0, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr, cut,
                           True, NO_ROWS, work)  # fmt: skip
         if law == 0 or law == 2:
             f = grad
         else:
-            _force_parts_into(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr,
+            force_parts_into(x, n, law, rp, rv, tgt, eta, oc, ro, be, ga, al, vs, ze, ps, pr,
                               cut, True, NO_ROWS, work_law)  # fmt: skip
             f = work_law[0]
         if law == 2:  # L_rel, its rate and dissipation (see _relative_rate)

@@ -36,7 +36,7 @@ import numpy as np
 from uavland.compiled.bundles import PLATFORM, UAV
 from uavland.compiled.forces import (
     NO_ROWS,
-    _force_parts_into,
+    force_parts_into,
     force_with_work,
     relative_kinetic,
     rhs_row,
@@ -522,7 +522,7 @@ def _law(x, n, code, args, pairs, cut, delta, xdot, out, held, work):
     held (``platform_motion: planar``): the platforms' z command is zero. xdot (12 n,) and
     work (:func:`~uavland.compiled.forces.force_with_work`) are overwritten: made once a run."""
     relative = code == 2
-    _force_parts_into(
+    force_parts_into(
         x, n, 0 if relative else code, args[0], args[1], args[2], args[3], args[4], args[5],
         args[6], args[7], args[8], args[9], args[10], args[11], pairs, cut, True, NO_ROWS, work,
     )  # fmt: skip
