@@ -247,8 +247,12 @@ def lost_row(base: Scenario, seed: int, trial: int, reason: str) -> dict:
 
 
 def _trial_rows(batch: list[int], base: Scenario, unc: Uncertainties, seed: int) -> list[dict]:
-    """The rows of a batch of trials (on a worker; the study's process writes them)."""
-    return [trial_row(base, unc, seed, trial) for trial in batch]
+    """The rows of a batch of trials (on a worker; the study's process writes them), numba's
+    parallel kernels on one thread (the workers already fill the cores)."""
+    from uavland.simulation.ensemble import single_threaded_numba
+
+    with single_threaded_numba():
+        return [trial_row(base, unc, seed, trial) for trial in batch]
 
 
 def study_settings(base: Scenario, trials: int, seed: int, uncertainties: Uncertainties) -> dict:
