@@ -254,3 +254,88 @@ def test_a_relative_speed_equal_to_speed_tol_is_landed():
     p = compute_metrics(r).pairs[0]
     assert p.final_relative_speed == LandingCriteria().speed_tol
     assert p.landed and p.landing_time == 3.5  # landed at every sample
+
+
+def _swing(radial, angle):
+    """An offset from the landing point that puts the UAV's centre at distance radial(s) from
+    the platform's centre at polar angle angle(s) (s = min(t, 1), at rest after t = 1); each
+    given as (value, derivative) of s."""
+    lift = np.array([0.0, 0.0, sum(RADII)])
+
+    def offset(t):
+        s, moving = min(t, 1.0), float(t <= 1.0)
+        (r, dr), (th, dth) = radial(s), angle(s)
+        way = np.array([math.sin(th), 0.0, math.cos(th)])
+        turn = np.array([math.cos(th), 0.0, -math.sin(th)])
+        return r * way - lift, moving * (dr * way + r * dth * turn)
+
+    return offset
+
+
+# the cap: the UAV's centre LANDING_CAP (0.5) reach above the platform's; at the surface gap
+# 0.05 m (within position_tol 0.1) that is the polar angle arccos(C0)
+C0 = 0.5 * sum(RADII) / (sum(RADII) + 0.05)
+ON_CAP = 1.0 - (2.0 / math.pi) * math.acos(C0)
+
+
+@pytest.mark.parametrize(
+    ("radial", "angle", "t_star"),
+    [
+        # a surface gap of 0.05 m throughout: only the cap decides, at (pi / 2)(1 - s) =
+        # arccos(C0)
+        (
+            lambda s: (sum(RADII) + 0.05, 0.0),
+            lambda s: (0.5 * math.pi * (1 - s), -0.5 * math.pi),
+            ON_CAP,
+        ),
+        # the gap meets the tolerance at s = (1 - (0.05 / 4.95)^(1/4)) / 2 = 0.34, before the
+        # cap (the gap is 0.05 m from s = 1/2 on), reached where (pi / 2)(1 - s^4) = arccos(C0)
+        (
+            lambda s: (
+                sum(RADII) + 0.05 + 4.95 * max(0.0, 1 - 2 * s) ** 4,
+                -8 * 4.95 * max(0.0, 1 - 2 * s) ** 3,
+            ),
+            lambda s: (0.5 * math.pi * (1 - s**4), -2.0 * math.pi * s**3),
+            ON_CAP**0.25,
+        ),
+    ],
+)
+def test_touchdown_between_samples_waits_for_the_top_cap(radial, angle, t_star):
+    # "near" is the gap within position_tol *and* the centre over the top cap: the time
+    # refined between samples is where both first hold, not where the gap alone does
+    offset = _swing(radial, angle)
+    r = synthetic_result([0.0, 1.0, 2.0], lambda t: offset_state(t, [offset]))
+    p = compute_metrics(r).pairs[0]
+    assert p.touchdown_time == pytest.approx(t_star, rel=0, abs=1e-8)
+    rel = offset(p.touchdown_time)[0] + np.array([0.0, 0.0, sum(RADII)])
+    assert rel[2] == pytest.approx(0.5 * sum(RADII), abs=1e-8)  # on the cap's edge
+    assert np.linalg.norm(rel) - sum(RADII) <= 0.1 + 1e-12
+
+
+def test_tracked_touchdown_between_samples_waits_for_the_top_cap():
+    # the sampled run's refinement (over the tracker's exact interval) follows the same rule:
+    # a summary whose first near sample is 1 and whose interval [0, 1] is the first swing above
+    from types import SimpleNamespace
+
+    from uavland.analysis.metrics import _tracked_touchdown
+
+    offset = _swing(
+        lambda s: (sum(RADII) + 0.05, 0.0), lambda s: (0.5 * math.pi * (1 - s), -0.5 * math.pi)
+    )
+    r = synthetic_result([0.0, 1.0, 2.0], lambda t: offset_state(t, [offset]))
+
+    def pair_state(kind, i, t):
+        x = offset_state(t, [offset])
+        return SimpleNamespace(
+            uav_pos=x[0:3], uav_vel=x[3:6], platform_pos=x[6:9], platform_vel=x[9:12]
+        )
+
+    summary = SimpleNamespace(
+        events=np.array([[-1], [1]]),
+        segments=np.array([[[0.0]], [[0.0]]]),
+        segment_end=lambda kind, i: 1.0,
+        pair_state=pair_state,
+    )
+    t, speed = _tracked_touchdown(r, summary, 0)
+    assert t == pytest.approx(ON_CAP, rel=0, abs=1e-8)
+    assert speed == pytest.approx(np.linalg.norm(offset(t)[1]), rel=1e-9)

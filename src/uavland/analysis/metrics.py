@@ -12,8 +12,9 @@ Both tolerances are parameters (:class:`LandingCriteria`).
 Touchdown. Pair i *touches down* at the first time its UAV's surface comes within position_tol
 of its platform's surface on the platform's top cap (the UAV centre at least
 ``model.potentials.LANDING_CAP`` (rp_i + rv_i) above the platform centre): the gap
-|uav_pos_i - platform_pos_i| - (rp_i + rv_i) <= position_tol (refined between samples with
-Brent's method). The touchdown speed is |uav_vel_i - platform_vel_i| then (m/s), and the
+|uav_pos_i - platform_pos_i| - (rp_i + rv_i) <= position_tol, both conditions together refined
+between samples with Brent's method (a UAV coming in from the side touches down where it
+reaches the cap). The touchdown speed is |uav_vel_i - platform_vel_i| then (m/s), and the
 touchdown is *hard* when that exceeds ``LandingCriteria.hard_landing_speed``. The paper's law
 approaches the landing point asymptotically, so the gap itself reaches 0 only in the limit.
 """
@@ -266,10 +267,24 @@ def _touchdown(result, i: int, near: np.ndarray) -> tuple[float | None, float | 
     t = float(result.t[k])
     if k > 0:
         tol = result.landing.position_tol
+        params = result.scenario.params
+        cap = pt.LANDING_CAP * float(params.uav_radius[i] + params.platform_radius[i])
+
+        def margin(tt):
+            gap, height, _ = _own_gap(result, i, tt)
+            return _near_margin(gap - tol, cap - height)
+
         lo = float(result.t[k - 1])
-        if _own_gap(result, i, lo)[0] - tol > 0 >= _own_gap(result, i, t)[0] - tol:
-            t = float(brentq(lambda tt: _own_gap(result, i, tt)[0] - tol, lo, t, xtol=1e-9))
+        if margin(lo) > 0 >= margin(t):
+            t = float(brentq(margin, lo, t, xtol=1e-9))
     return t, _own_gap(result, i, t)[2]
+
+
+def _near_margin(over_tol: float, below_cap: float) -> float:
+    """<= 0 where a UAV is near its platform's top cap: its surface gap within position_tol
+    (over_tol <= 0) and its centre at least LANDING_CAP reach above the platform's
+    (below_cap <= 0); a touchdown between samples is where this first reaches 0."""
+    return max(over_tol, below_cap)
 
 
 def _tracked(result):
@@ -323,13 +338,16 @@ def _tracked_touchdown(result, summary, i: int) -> tuple[float | None, float | N
     reach = float(params.uav_radius[i] + params.platform_radius[i])
     tol = result.landing.position_tol
 
-    def gap(tt):
+    def margin(tt):
         s = summary.pair_state(1, i, tt)
-        return float(np.linalg.norm(s.uav_pos - s.platform_pos) - reach) - tol
+        rel = s.uav_pos - s.platform_pos
+        return _near_margin(
+            float(np.linalg.norm(rel) - reach) - tol, pt.LANDING_CAP * reach - float(rel[2])
+        )
 
     lo, t = float(summary.segments[1, i, 0]), summary.segment_end(1, i)
-    if gap(lo) > 0 >= gap(t):
-        t = float(brentq(gap, lo, t, xtol=1e-9))
+    if margin(lo) > 0 >= margin(t):
+        t = float(brentq(margin, lo, t, xtol=1e-9))
     s = summary.pair_state(1, i, t)
     return t, float(np.linalg.norm(s.uav_vel - s.platform_vel))
 
