@@ -12,7 +12,11 @@ folder warmed first for both. The cases:
 * ``quadrotor``: examples/paper-realizable-quadrotor.yaml with initial positions jittered by
   0.2 m and gains within 5 % (issue 30's closed-loop study: two Crazyflies on two cars);
 * ``quadrotor, stop at touchdown``: the same with ``landing.stop: touchdown`` (this tree only:
-  the option is new), each trial ended at its last soft touchdown.
+  the option is new), each trial ended at its last soft touchdown;
+* ``quadrotor at 100 Hz, stop at touchdown``: that with the attitude loop at 100 Hz
+  (``plant.uav.inner_rate: 100``, stable for the Crazyflie: docs/practice.md), this tree only.
+
+``--cases NAME ...`` runs only those cases.
 
 Where both trees run a case their tables must be equal (every column but wall_s; checked).
 Prints the numbers and saves benchmarks/study_speed.json.
@@ -42,11 +46,15 @@ QUAD = ROOT / "examples" / "paper-realizable-quadrotor.yaml"
 JITTER = ["--jitter-uav", "0.2", "--jitter-platform", "0.2", "--gain-scale", "0.05"]
 
 
-def _stopped_copy(where: Path) -> Path:
-    """The quadrotor example with ``landing.stop: touchdown``."""
+def _stopped_copy(where: Path, inner_rate: float | None = None) -> Path:
+    """The quadrotor example with ``landing.stop: touchdown`` (and ``inner_rate``, if given)."""
     data = yaml.safe_load(QUAD.read_text())
     data["landing"]["stop"] = "touchdown"
-    path = where / "paper-realizable-quadrotor-stop.yaml"
+    name = "paper-realizable-quadrotor-stop"
+    if inner_rate is not None:
+        data["plant"]["uav"]["inner_rate"] = inner_rate
+        name += f"-{inner_rate:g}hz"
+    path = where / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 
@@ -75,6 +83,7 @@ def main() -> None:
     parser.add_argument("--reps", type=int, default=1)
     parser.add_argument("--base", default="f8416e5", help="commit of the old path")
     parser.add_argument("--json", default="study_speed", help="benchmarks/NAME.json")
+    parser.add_argument("--cases", nargs="*", help="only these cases (default: all)")
     args = parser.parse_args()
     result: dict = {"cpu_count": os.cpu_count(), "trials": args.trials, "base": args.base}
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,7 +94,14 @@ def main() -> None:
             "disturbed": (ROOT / "examples" / "paper-realizable-disturbed.yaml", [], trees),
             "quadrotor": (QUAD, JITTER, trees),
             "quadrotor, stop at touchdown": (_stopped_copy(tmp), JITTER, {"new": trees["new"]}),
+            "quadrotor at 100 Hz, stop at touchdown": (
+                _stopped_copy(tmp, 100.0),
+                JITTER,
+                {"new": trees["new"]},
+            ),
         }
+        if args.cases:
+            cases = {name: cases[name] for name in args.cases}
         for c, (scenario, flags, where) in enumerate(cases.values()):
             for name, src in where.items():  # compile / load the kernels into the shared cache
                 _study(src, scenario, flags, tmp / f"warm-{c}-{name}", 4, env)
