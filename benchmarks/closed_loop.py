@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -39,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from quadrotor_plant import _fly_loop, _rk4_step, _step_loop, best_mean  # noqa: E402
-from timing import save_json  # noqa: E402
+from timing import machine_header, save_json  # noqa: E402
 
 from uavland.plants import quadrotor as Q  # noqa: E402
 from uavland.plants.quadrotor_params import QUAD_PARAMS  # noqa: E402
@@ -187,11 +186,7 @@ def main() -> None:
     ap.add_argument("--skip-study", action="store_true")
     ap.add_argument("--json", default="closed_loop", help="benchmarks/NAME.json")
     args = ap.parse_args()
-    out: dict = {
-        "machine": platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "load_average_start": os.getloadavg(),
-    }
+    out: dict = machine_header()
     out["plant_step"] = plant_step(args.repeat)
     print("plant step:", out["plant_step"], flush=True)
     out["example"] = example(args.repeat)

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -33,7 +32,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from timing import save_json  # noqa: E402
+from timing import machine_header, save_json  # noqa: E402
 
 import uavland  # noqa: E402
 
@@ -127,11 +126,7 @@ def main() -> None:
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--json", default="rotorpy_loop", help="benchmarks/NAME.json")
     args = ap.parse_args()
-    out: dict = {
-        "machine": platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "load_average_start": os.getloadavg(),
-    }
+    out: dict = machine_header()
     out["flight"] = flight(args.seconds, args.repeat)
     for name, row in out["flight"]["plants"].items():
         print(

@@ -27,11 +27,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import yaml
@@ -40,7 +37,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from trial_cost import _checkout, _table  # noqa: E402
+from trial_cost import _checkout, _study, _table  # noqa: E402
 
 QUAD = ROOT / "examples" / "paper-realizable-quadrotor.yaml"
 JITTER = ["--jitter-uav", "0.2", "--jitter-platform", "0.2", "--gain-scale", "0.05"]
@@ -57,24 +54,6 @@ def _stopped_copy(where: Path, inner_rate: float | None = None) -> Path:
     path = where / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
-
-
-def _study(src: Path, scenario: Path, flags: list, out: Path, trials: int, env: dict) -> dict:
-    argv = [sys.executable, "-m", "uavland.cli", "robustness", str(scenario), "--trials",
-            str(trials), "--out", str(out), "-q", "--workers", "2", *flags]  # fmt: skip
-    load = os.getloadavg()[0]
-    start = time.perf_counter()
-    proc = subprocess.run(argv, env={**env, "PYTHONPATH": str(src)}, capture_output=True, text=True)
-    wall = time.perf_counter() - start
-    if proc.returncode != 0:
-        raise RuntimeError(proc.stderr[-2000:])
-    printed = re.search(r"(\d+) trials in ([0-9.]+) s", proc.stdout)
-    return {
-        "wall_s": wall,
-        "study_s": float(printed.group(2)),
-        "load_average_1min_before": load,
-        "load_average_1min_after": os.getloadavg()[0],
-    }
 
 
 def main() -> None:
@@ -104,7 +83,7 @@ def main() -> None:
             cases = {name: cases[name] for name in args.cases}
         for c, (scenario, flags, where) in enumerate(cases.values()):
             for name, src in where.items():  # compile / load the kernels into the shared cache
-                _study(src, scenario, flags, tmp / f"warm-{c}-{name}", 4, env)
+                _study(src, tmp / f"warm-{c}-{name}", 4, env, scenario, flags)
         runs: dict = {case: {name: [] for name in where} for case, (_, _, where) in cases.items()}
         for rep in range(args.reps):
             for c, (case, (scenario, flags, where)) in enumerate(cases.items()):
@@ -112,7 +91,7 @@ def main() -> None:
                 for name in names:
                     out = tmp / f"{c}-{name}-{rep}"
                     runs[case][name].append(
-                        _study(where[name], scenario, flags, out, args.trials, env)
+                        _study(where[name], out, args.trials, env, scenario, flags)
                     )
                     print(f"  {case}, {name}, rep {rep}: {runs[case][name][-1]}", flush=True)
         equal = {

@@ -4,6 +4,8 @@ adds its own)."""
 from __future__ import annotations
 
 import json
+import os
+import platform
 import time
 from collections.abc import Callable
 
@@ -28,3 +30,12 @@ def save_json(path, data, indent: int = 2) -> None:
     """Write ``data`` as JSON to ``path`` atomically (temp file, then rename: uavland.atomic)."""
     text = json.dumps(data, indent=indent) + "\n"
     atomic_write(path, lambda fh: fh.write(text), binary=False)
+
+
+def machine_header() -> dict:
+    """What a result file says of the machine it was measured on, load average at the start."""
+    return {
+        "machine": platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "load_average_start": os.getloadavg(),
+    }

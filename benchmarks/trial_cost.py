@@ -276,9 +276,13 @@ def _checkout(commit: str, where: Path) -> Path:
     return where / "old" / "src"
 
 
-def _study(src: Path, out: Path, trials: int, env: dict) -> dict:
-    argv = [sys.executable, "-m", "uavland.cli", "robustness", str(SCENARIO), "--trials",
-            str(trials), "--out", str(out), "-q", "--workers", "2"]  # fmt: skip
+def _study(
+    src: Path, out: Path, trials: int, env: dict, scenario: Path = SCENARIO, flags=()
+) -> dict:
+    """``uavland robustness scenario --trials trials`` (and ``flags``) in a fresh process on 2
+    workers, from the sources at ``src``: its wall time, the time it printed, the load."""
+    argv = [sys.executable, "-m", "uavland.cli", "robustness", str(scenario), "--trials",
+            str(trials), "--out", str(out), "-q", "--workers", "2", *flags]  # fmt: skip
     load = os.getloadavg()[0]
     start = time.perf_counter()
     proc = subprocess.run(argv, env={**env, "PYTHONPATH": str(src)}, capture_output=True, text=True)

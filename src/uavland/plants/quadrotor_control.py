@@ -285,11 +285,13 @@ def fly_interval(s, a_cmd, yaw, tau, wind, p, c, out, report):
 
 @jit
 def interval_work():
-    """The work arrays of :func:`fly_interval_work`: one run's worth, reused at every call."""
-    return (
-        np.empty((3, 3)), np.empty(NS), np.empty(NS), np.empty(NS), np.empty(NS), np.empty(4),
-        np.empty(4), np.empty(3), np.empty(4),
-    )  # fmt: skip
+    """The work arrays of :func:`fly_interval_work` (R, the four RK4 / state vectors, the
+    rotor command, its raw form, the specific thrust, [u1, u2]): made once, overwritten by each
+    interval flown with them."""
+    R = np.empty((3, 3))
+    k, acc, tmp, state = np.empty(NS), np.empty(NS), np.empty(NS), np.empty(NS)
+    cmd, raw, f, tm = np.empty(4), np.empty(4), np.empty(3), np.empty(4)
+    return R, k, acc, tmp, state, cmd, raw, f, tm
 
 
 @jit
