@@ -67,8 +67,9 @@ def _pairs_case(rounds: int) -> list[dict]:
 
     def call(kernel):
         A, f, parts = np.zeros(n), np.zeros((2 * n, 3)), np.zeros(9)
-        kernel(x, n, 0, 0, rp, zeta, zt, G[:n], A, f, parts)
-        kernel(x, n, 0, 1, rv, psi, pt, G[n:], A, f, parts)
+        scratch = (np.empty((6, n)),) if kernel is forces._pair_forces_all else ()
+        kernel(x, n, 0, 0, rp, zeta, zt, G[:n], A, f, parts, *scratch)
+        kernel(x, n, 0, 1, rv, psi, pt, G[n:], A, f, parts, *scratch)
         results[kernel] = f
 
     return _rounds(

@@ -387,8 +387,12 @@ def test_row_sums_match_the_pair_loop_and_numpy(law):
     for name, kernel in [("loop", forces._pair_forces_all), ("rows", forces._pair_forces_rows)]:
         A, f, parts = np.zeros(n), np.zeros((2 * n, 3)), np.zeros(9)
         code = 0 if law == "exact" else 1
+        scratch = (np.empty((6, n)),) if name == "loop" else ()  # the loop's work array
         for body in range(2):
-            kernel(x, n, code, body, radius, gain, np.ascontiguousarray(gain.T), G, A, f, parts)
+            kernel(
+                x, n, code, body, radius, gain, np.ascontiguousarray(gain.T), G, A, f, parts,
+                *scratch,
+            )  # fmt: skip
         out[name] = (A, f, parts)
     for got, want in zip(out["rows"], out["loop"], strict=True):
         close(got, want, np.max(np.abs(want)))

@@ -18,22 +18,22 @@ _VECTOR = dict(nogil=True, error_model="numpy", fastmath={"reassoc", "contract"}
 
 
 @njit(**_VECTOR)
-def _pair_forces_all(x, n, law, body, radius, gain, gainT, G, A, f, parts):
+def _pair_forces_all(x, n, law, body, radius, gain, gainT, G, A, f, parts, scratch):
     """As :func:`_pair_forces` for every pair i < j without a cut, in a loop the compiler can
-    vectorise: positions and gains are read contiguously (gainT[i, j] = gain[j, i])."""
+    vectorise: positions and gains are read contiguously (gainT[i, j] = gain[j, i]).
+    scratch (6, n) is overwritten (positions and forces by axis: made once by the caller, as
+    six small allocations here cost more than the terms at n = 2)."""
     off = 6 * body
     row = n * body
     mult = 1.0 if law == 0 else 2.0
-    px = np.empty(n)
-    py = np.empty(n)
-    pz = np.empty(n)
+    px, py, pz, fx, fy, fz = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
     for i in range(n):
         px[i] = x[12 * i + off]
         py[i] = x[12 * i + off + 1]
         pz[i] = x[12 * i + off + 2]
-    fx = np.zeros(n)
-    fy = np.zeros(n)
-    fz = np.zeros(n)
+        fx[i] = 0.0
+        fy[i] = 0.0
+        fz[i] = 0.0
     total = 0.0
     for i in range(n):
         xi, yi, zi, ri, Gi = px[i], py[i], pz[i], radius[i], G[i]

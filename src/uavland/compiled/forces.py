@@ -300,13 +300,14 @@ def _owner_force(x, i, n, law, e, d, Ap, Av, f):
 
 @inline
 def force_with_work(n):
-    """The work arrays of :func:`force_parts_into`, which overwrites all eight: (f (2 n, 3),
-    L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3)). A caller that evaluates the force at
-    many states (the diagnostics, CVODE's RHS callback) makes them once: eight small
-    allocations cost about as much as a third of Table I's force."""
+    """The work arrays of :func:`force_parts_into`, which overwrites all nine: (f (2 n, 3),
+    L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3), the all-pairs terms' scratch (6, n)).
+    A caller that evaluates the force at many states (the diagnostics, CVODE's RHS callback,
+    the sampled loop) makes them once: small allocations cost more than the force itself at
+    Table I's size (docs/performance.md)."""
     return (
         np.empty((2 * n, 3)), np.empty(9), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
-        np.empty((n, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((6, n)),
     )  # fmt: skip
 
 
@@ -333,9 +334,9 @@ def force_parts_into(
     rows, work,
 ):  # fmt: skip
     """:func:`force_parts` into the arrays ``work`` of :func:`force_with_work` (f and L's parts
-    are work[0] and work[1]; all eight are overwritten). Inlined at numba level: a call with
+    are work[0] and work[1]; all nine are overwritten). Inlined at numba level: a call with
     these twenty arrays made Table I's RHS 25 % slower (1.3 -> 1.64 us)."""
-    f, parts, Ap, Av, Gp, Gv, e, d = work
+    f, parts, Ap, Av, Gp, Gv, e, d, scratch = work
     f[:, :] = 0.0
     parts[:] = 0.0
     Ap[:] = 0.0
@@ -374,8 +375,8 @@ def force_parts_into(
             _pair_forces_rows(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts)
             _pair_forces_rows(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts)
         else:
-            _pair_forces_all(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts)
-            _pair_forces_all(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts)
+            _pair_forces_all(x, n, law, 0, rp, zeta, pairs[ZETA_T], Gp, Ap, f, parts, scratch)
+            _pair_forces_all(x, n, law, 1, rv, psi, pairs[PSI_T], Gv, Av, f, parts, scratch)
     else:
         _pair_forces(x, n, law, 0, rp, pairs, cut, Gp, Ap, f, parts)
         _pair_forces(x, n, law, 1, rv, pairs, cut, Gv, Av, f, parts)

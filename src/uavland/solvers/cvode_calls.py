@@ -61,13 +61,13 @@ _PAIRS = 14  # the 6-slot pair list, rows 14 .. 19
 _CUT = 20
 _GAP_LISTS = 21  # (UAV pairs, platform pairs, cross pairs), rows 21 .. 23
 _JWORK = 24  # (m, m) scratch: the Jacobian in C order before its column-major copy
-_FWORK = 25  # the force's eight work arrays (forces.force_with_work), rows 25 .. 32
-ROWS = 33
+_FWORK = 25  # the force's nine work arrays (forces.force_with_work), rows 25 .. 33
+ROWS = 34
 
 
 def force_work(n: int) -> tuple:
     """The RHS callback's work arrays, made once per run: ``forces.force_with_work(n)``, called
-    from Python (f (2 n, 3), L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3))."""
+    from Python (f (2 n, 3), L's parts (9,), Ap, Av, Gp, Gv (n,), e, d (n, 3), scratch (6, n))."""
     return force_with_work(int(n))
 
 
@@ -80,7 +80,7 @@ def model_table(n, code, delta, arrs, pairs, cut, gap_lists, jwork, fwork, plana
     table (ROWS, 4): row k >= 1 holds (address, rows, columns, ndim) of the k-th array:
     delta, the 12 model arrays (bundles.ModelArrays order), the 6-slot pair list, cut, the
     gap check's (UAV, platform, cross) pairs, jwork, a (12 n, 12 n) float64 scratch, and the
-    eight arrays of :func:`force_work` (overwritten by every RHS call).
+    nine arrays of :func:`force_work` (overwritten by every RHS call).
     """
     table = np.zeros((ROWS, 4), dtype=np.int64)
     arrays = [delta, *arrs, *pairs, cut, *gap_lists, jwork, *fwork]
@@ -239,6 +239,7 @@ def _rhs_callback(t, y, ydot, ud):
     work = (
         _f2(table, w), _f1(table, w + 1), _f1(table, w + 2), _f1(table, w + 3),
         _f1(table, w + 4), _f1(table, w + 5), _f2(table, w + 6), _f2(table, w + 7),
+        _f2(table, w + 8),
     )  # fmt: skip
     # forces.rhs_into's arithmetic with this run's work arrays (no allocation per call)
     # (an inlined kernel: its arguments written out, numba inlines no *args call)

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 
 from uavland.compiled.jit import jit, njit
 from uavland.plants.quadrotor_control import (
@@ -38,7 +37,6 @@ from uavland.plants.quadrotor_control import (
     R_T_TILT,
     STATUS_OK,
     fly_interval_work,
-    interval_work,
 )
 from uavland.plants.quadrotor_dynamics import (
     NS,
@@ -104,20 +102,19 @@ _SLOW = 0.5  # m/s: below it the curvature is taken at this speed (a car barely 
 
 
 @jit
-def fly_quads(x, n, tau, command, wind, qp, qc, S, S_next, phase, forcing, kd_eff, rep):
+def fly_quads(x, n, tau, command, wind, qp, qc, S, S_next, phase, forcing, kd_eff, rep, work):
     """Fly every quadrotor UAV not landed over tau with its command (2 n, 3) held.
 
     S (n, NS) the states at the interval's start; S_next (n, NS) their ends; forcing, kd_eff
     (2 n, 3), (2 n,): the UAV rows set to the mean acceleration over the interval, no damping;
-    rep (n, NREP) each UAV's interval report (:mod:`uavland.plants.quadrotor_control`).
+    rep (n, NREP) each UAV's interval report (:mod:`uavland.plants.quadrotor_control`); work:
+    :func:`~uavland.plants.quadrotor_control.interval_work`'s arrays (overwritten; the caller
+    makes them once: nine small allocations cost an eighth of an interval flown).
     Returns (status, UAV): STATUS_OK or the first UAV's failure (non-finite, flipped)."""
-    a = np.empty(3)
-    work = interval_work()
     for i in range(n):
         if phase[i] == 2:  # landed: carried with its deck, its plant at rest
             continue
-        for k in range(3):
-            a[k] = command[i, k]
+        a = command[i]
         if qc[C_ROTORPY] > 0.0:  # dynamics: rotorpy
             status = _fly_rotorpy(qc[C_ROTORPY], i, S[i], a, tau, wind, qc, S_next[i], rep[i])
         else:
@@ -147,8 +144,8 @@ def _drive(state, a, car, tau, out, rep_row):
     steps = max(1, int(math.ceil(tau / car[P_STEP] - 1e-9)))
     dt = tau / steps
     xk, yk, th, v, de = state[0], state[1], state[2], state[3], state[4]
+    e0, e1 = math.cos(th), math.sin(th)  # of the step's start heading (carried between steps)
     for _ in range(steps):
-        e0, e1 = math.cos(th), math.sin(th)
         a_lon = a[0] * e0 + a[1] * e1
         a_lat = -a[0] * e1 + a[1] * e0
         a_cmd = min(max(a_lon, -car[P_BRAKE]), car[P_ACCEL])
@@ -165,13 +162,17 @@ def _drive(state, a, car, tau, out, rep_row):
         v_mid = 0.5 * (v + v_new)
         tan_de = math.tan(de)
         omega = v_mid * tan_de / L
-        if abs(omega * dt) < 1e-9:  # e0, e1: cos and sin of th, the step's start heading
+        if abs(omega * dt) < 1e-9:
             xk += v_mid * dt * e0
             yk += v_mid * dt * e1
-        else:
-            xk += v_mid / omega * (math.sin(th + omega * dt) - e1)
-            yk -= v_mid / omega * (math.cos(th + omega * dt) - e0)
-        th += omega * dt
+            th += omega * dt
+            e0, e1 = math.cos(th), math.sin(th)
+        else:  # the end heading's cos and sin are the next step's e0, e1
+            th_end = th + omega * dt
+            c_end, s_end = math.cos(th_end), math.sin(th_end)
+            xk += v_mid / omega * (s_end - e1)
+            yk -= v_mid / omega * (c_end - e0)
+            th, e0, e1 = th_end, c_end, s_end
         v = v_new
         if abs(a_lat - v * v * tan_de / L) > LATERAL_TOL:
             rep_row[C_T_LATERAL] += dt
@@ -186,15 +187,12 @@ def drive_cars(x, n, tau, command, car, cars, cars_next, own, forcing, kd_eff, r
     cars (n, 5) at the interval's start, cars_next (n, 5) at its end; the platform rows of
     forcing and kd_eff set to the mean acceleration over the interval, no damping; rep_c
     (n, PLANT_WIDTH) this interval's counts."""
-    a = np.empty(3)
     for i in range(n):
         if own[i]:
             continue
         for j in range(PLANT_WIDTH):
             rep_c[i, j] = 0.0
-        for k in range(3):
-            a[k] = command[n + i, k]
-        _drive(cars[i], a, car, tau, cars_next[i], rep_c[i])
+        _drive(cars[i], command[n + i], car, tau, cars_next[i], rep_c[i])
         p = n + i
         kd_eff[p] = 0.0
         v0, v1 = cars[i, CAR_SPEED], cars_next[i, CAR_SPEED]

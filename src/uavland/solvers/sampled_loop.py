@@ -46,6 +46,7 @@ from uavland.compiled.gaps import LANDING_CAP
 from uavland.compiled.jit import inline, jit
 from uavland.compiled.pairs import max_move2
 from uavland.loop.estimation import E_ACC, E_NEES, E_POS, E_VEL, TRACKING, sense_and_estimate
+from uavland.plants.quadrotor_control import interval_work
 from uavland.plants.quadrotor_dynamics import tilt_angle, translational_state
 from uavland.plants.track import track_state
 from uavland.solvers import plant_loop as pl
@@ -623,6 +624,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
     nxt = np.empty_like(x)
     xdot = np.empty_like(x)
     work = force_with_work(n)
+    quad_work = interval_work()
     reach_of = np.empty(m)
     noisy = noise.shape[0] > 0
     fractional = delay_fraction > 0.0
@@ -767,7 +769,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
                 for a in range(3):
                     wind_row[0, a] = wind_mean[a] + gust[a]
                 failed = _fly(x, n, rest, applied, wind_row, plants, plant_state, own, phase,
-                              forcing, kd_eff)  # fmt: skip
+                              forcing, kd_eff, quad_work)  # fmt: skip
                 if failed >= 0:
                     return PLANT_FAILED, k, t_k + t_in
             t_hit = _earliest_contact(x, n, forcing, kd_eff, rest, rp, rv, eta, oc, ro, reach_of)
@@ -782,7 +784,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
             span = rest if t_hit < 0.0 else t_hit
             if plants_on and event == DECK and span < rest:  # the plants flown to the event only
                 _fly(x, n, span, applied, wind_row, plants, plant_state, own, phase, forcing,
-                     kd_eff)  # fmt: skip
+                     kd_eff, quad_work)  # fmt: skip
             if first:
                 tr.landing_segments(track, k, x, forcing, n, t_k, span)
                 first = False
@@ -833,14 +835,16 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
 
 
 @jit
-def _fly(x, n, tau, command, wind, plants, plant_state, own, phase, forcing, kd_eff):
+def _fly(x, n, tau, command, wind, plants, plant_state, own, phase, forcing, kd_eff, quad_work):
     """The plants over tau with the held commands: quadrotors and cars to their ends, their
-    rows of forcing and kd_eff to the mean acceleration over tau. Returns a failed UAV, or -1."""
+    rows of forcing and kd_eff to the mean acceleration over tau (quad_work: the quadrotors'
+    work arrays, :func:`~uavland.plants.quadrotor_control.interval_work`). Returns a failed
+    UAV, or -1."""
     quads, q_vehicle, q_control, _, cars_on, car = plants
     S, S_next, rep_q, cars, cars_next, rep_c, _, _ = plant_state
     if quads:
         status, who = pl.fly_quads(x, n, tau, command, wind, q_vehicle, q_control, S, S_next,
-                                   phase, forcing, kd_eff, rep_q)  # fmt: skip
+                                   phase, forcing, kd_eff, rep_q, quad_work)  # fmt: skip
         if status != 0:
             return who
     if cars_on:
