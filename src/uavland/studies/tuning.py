@@ -35,7 +35,7 @@ import numpy as np
 from uavland.fileformat import InputError
 from uavland.scenario import Scenario
 from uavland.studies.dataset import _differences, fingerprint
-from uavland.studies.execution import is_cluster, run_batches
+from uavland.studies.execution import is_cluster, process_pool, run_batches
 from uavland.studies.tune_objective import (
     CONSTRAINTS,
     DEFAULT_SPACE,
@@ -339,11 +339,7 @@ class _executor:
 
     def __enter__(self):
         if self.scheduler == "processes":
-            from concurrent.futures import ProcessPoolExecutor
-
-            from dask.multiprocessing import get_context
-
-            self.pool = ProcessPoolExecutor(self.workers, mp_context=get_context())
+            self.pool = process_pool(self.workers)
         return self
 
     def __exit__(self, *exc) -> None:

@@ -1,0 +1,65 @@
+"""The local "processes" scheduler of the studies (sweep, robustness, tune): where its workers
+come from and how it hands them work (uavland.studies.execution.process_pool)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from uavland.studies.execution import batches, process_pool, run_batches
+
+
+def _pid_after(batch: list, seconds: float) -> list[int]:
+    time.sleep(seconds)
+    return [os.getpid()] * len(batch)
+
+
+def test_each_worker_takes_one_batch_at_a_time():
+    """Dask's default chunksize (6) gave one worker every one of four ready batches; a study's
+    last batches then ran on one worker while the other waited. Now both take them."""
+    pids: dict[int, int] = {}
+    run_batches(
+        _pid_after,
+        batches(list(range(4)), 2, 1),
+        (0.5,),
+        scheduler="processes",
+        num_workers=2,
+        on_done=lambda batch, out: pids.update(zip(batch, out, strict=True)),
+    )
+    assert sorted(pids) == [0, 1, 2, 3]
+    assert len(set(pids.values())) == 2
+    assert os.getpid() not in pids.values()
+
+
+def test_the_workers_fork_from_the_warm_fork_server():
+    """simulate_many's fork server (uavland imported, Table I's kernels loaded) starts them."""
+    with process_pool(1) as pool:
+        assert pool._mp_context.get_start_method() == "forkserver"
+
+
+STUDY = """
+from uavland.scenario import builtins
+from uavland.studies.robustness import robustness
+study = robustness(builtins.paper(), 3, out="study", num_workers=2, report=False)
+print("done", len(study.rows), study.ran)
+"""
+
+
+@pytest.mark.parametrize("how", ["stdin", "script"])
+def test_a_study_runs_from_stdin_and_from_a_script_without_the_guard(tmp_path, how):
+    """Before: code from stdin made the workers look for a file named <stdin>, and a script
+    without `if __name__ == "__main__":` ran again in every worker (BrokenProcessPool)."""
+    if how == "script":
+        (tmp_path / "study.py").write_text(STUDY)
+        argv, stdin = [sys.executable, "study.py"], None
+    else:
+        argv, stdin = [sys.executable, "-"], STUDY
+    proc = subprocess.run(
+        argv, input=stdin, cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines() == ["done 3 3"]
