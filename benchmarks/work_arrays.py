@@ -44,20 +44,17 @@ from timing import machine_header, save_json  # noqa: E402
 CASES = ("law", "rhs", "table1", "disturbed", "quadrotor", "random8")
 
 
-def _states(scenario, t_end=None):
-    """The run's recorded states (T, 12 n) and its compiled law's inputs."""
+def _states(scenario):
+    """The run's recorded states (T, 12 n) and its compiled model."""
     import numpy as np
 
-    from uavland.analysis.metrics import LandingCriteria
     from uavland.compiled import compiled_model
     from uavland.model.control import get_law
     from uavland.simulation.simulate import simulate
-    from uavland.solvers import sampled as sm
 
-    res = simulate(scenario, t_end=t_end, max_points=None)
+    res = simulate(scenario, max_points=None)
     model = compiled_model(scenario.params, get_law("exact"), None)
-    inputs = sm._Inputs(scenario, model, 400.0, None, LandingCriteria())
-    return np.ascontiguousarray(res.y[:-1]), model, inputs
+    return np.ascontiguousarray(res.y[:-1]), model
 
 
 def _per_state(fn, Y, *args, repeat: int) -> float:
@@ -85,7 +82,11 @@ def child(case: str, repeat: int) -> float:
 
     disturbed = load_scenario(ROOT / "examples" / "paper-realizable-disturbed.yaml")
     if case == "law":
-        Y, _, inputs = _states(disturbed)
+        from uavland.analysis.metrics import LandingCriteria
+        from uavland.solvers import sampled as sm
+
+        Y, model = _states(disturbed)
+        inputs = sm._Inputs(disturbed, model, 400.0, None, LandingCriteria())
         code, args, pairs, cut, delta, held, _, _ = inputs.law
         law, work_of = sk._law, forces.force_with_work
 
@@ -99,7 +100,7 @@ def child(case: str, repeat: int) -> float:
 
         return _per_state(laws, Y, inputs.n, code, args, pairs, cut, delta, held, repeat=repeat)
     if case == "rhs":
-        Y, model, _ = _states(builtins.paper())
+        Y, model = _states(builtins.paper())
         code, arrs, pairs, cut = model.kernel_arguments()
         delta = np.ascontiguousarray(model.delta)
         rhs, work_of = forces.rhs_into_work, forces.force_with_work

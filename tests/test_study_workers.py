@@ -1,5 +1,5 @@
 """The local "processes" scheduler of the studies (sweep, robustness, tune): where its workers
-come from and how it hands them work (uavland.studies.execution.process_pool)."""
+come from and how it hands them work (uavland.simulation.ensemble.process_pool)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import time
 
 import pytest
 
-from uavland.studies.execution import batches, process_pool, run_batches
+from uavland.simulation.ensemble import process_pool
+from uavland.studies.execution import batches, run_batches
 
 
 def _pid_after(batch: list, seconds: float) -> list[int]:

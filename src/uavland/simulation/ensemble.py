@@ -56,7 +56,13 @@ from uavland.simulation._main_module import (
 )
 from uavland.simulation.result import Result
 
-__all__ = ["simulate_many", "light_result", "single_threaded_numba", "DEFAULT_SOLVER"]
+__all__ = [
+    "simulate_many",
+    "light_result",
+    "process_pool",
+    "single_threaded_numba",
+    "DEFAULT_SOLVER",
+]
 
 DEFAULT_SOLVER = "cvode"
 
@@ -116,6 +122,16 @@ def _pool_context():
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload([WARM_MODULE])
     return context
+
+
+def process_pool(workers: int, problem: str | None = None) -> ProcessPoolExecutor:
+    """``workers`` processes forked from the warm fork server (:func:`_pool_context`), started
+    without the main module where a worker could not import it: ``problem``
+    (:func:`~uavland.simulation._main_module.main_problem`, found here when None) is a script
+    calling this outside ``if __name__ == "__main__":`` or code read from stdin."""
+    problem = main_problem() if problem is None else problem
+    context = worker_context(_pool_context(), import_main=problem not in (STDIN, UNGUARDED))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
 
 def _run_chunk(scenarios: list[Scenario], max_points: int | None, options: dict) -> list[Result]:
@@ -182,7 +198,6 @@ def simulate_many(
     problem = main_problem()
     laws = {law for s in items if isinstance(law := options.get("law", s.simulation.law), str)}
     check_main(problem, defined_in_main(options, laws, {type(s) for s in items}))
-    context = worker_context(_pool_context(), import_main=problem not in (STDIN, UNGUARDED))
-    with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context) as pool:
+    with process_pool(min(workers, len(chunks)), problem) as pool:
         futures = [pool.submit(_run_chunk, chunk, max_points, options) for chunk in chunks]
         return [result for future in futures for result in future.result()]

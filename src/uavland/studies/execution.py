@@ -6,10 +6,12 @@ process that started the study writes its rows (a cluster's workers need no file
 common with it). ``scheduler``: "processes" (default, one process per core), "threads",
 "synchronous" (in this process), or a ``dask.distributed.Client``.
 
-"processes" runs on :func:`process_pool`'s workers, one task at a time each (Dask's
-``chunksize`` 1: with its default of 6 a worker took six batches at once, and at a study's end
-one worker could still hold six while the other had none: 1000 quadrotor trials in 32 batches
-on 2 workers ran 18 batches on one and 14 on the other).
+"processes" runs on :func:`uavland.simulation.ensemble.process_pool`'s workers (forked from
+simulate_many's warm fork server; without the main module from stdin or an unguarded script),
+one task at a time each (Dask's ``chunksize`` 1: with its default of 6 a worker took six
+batches at once, and at a study's end one worker could still hold six while the other had
+none: 1000 quadrotor trials in 32 batches on 2 workers ran 18 batches on one and 14 on the
+other).
 
 On a cluster a batch whose worker dies (a lost machine, ``kill -9``, the out-of-memory
 killer) is run again on another worker by the scheduler. A batch that has killed every
@@ -27,7 +29,9 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["LOST", "is_cluster", "batches", "compute", "process_pool", "run_batches"]
+from uavland.simulation.ensemble import process_pool
+
+__all__ = ["LOST", "is_cluster", "batches", "compute", "run_batches"]
 
 LOST = "worker_lost"  # the status of an item that killed every worker it ran on
 
@@ -42,21 +46,6 @@ def batches(items: Sequence, num_workers: int | None, batch_size: int | None) ->
     workers = num_workers or os.cpu_count() or 1
     size = batch_size or max(1, math.ceil(len(items) / (4 * workers)))
     return [list(items[k : k + size]) for k in range(0, len(items), size)]
-
-
-def process_pool(workers: int):
-    """The worker processes of the "processes" scheduler: forked from
-    :func:`uavland.simulate_many`'s fork server (uavland imported and Table I's kernels loaded
-    once, so a worker starts in milliseconds), and started without the main module where a
-    worker could not import it (a script calling the study outside ``if __name__ ==
-    "__main__":``, code read from stdin: :mod:`uavland.simulation._main_module`)."""
-    from concurrent.futures import ProcessPoolExecutor
-
-    from uavland.simulation._main_module import STDIN, UNGUARDED, main_problem, worker_context
-    from uavland.simulation.ensemble import _pool_context
-
-    hidden = main_problem() in (STDIN, UNGUARDED)
-    return ProcessPoolExecutor(workers, mp_context=worker_context(_pool_context(), not hidden))
 
 
 def compute(tasks: list, scheduler: Any, num_workers: int | None, progress: bool) -> tuple:

@@ -34,8 +34,9 @@ import numpy as np
 
 from uavland.fileformat import InputError
 from uavland.scenario import Scenario
+from uavland.simulation.ensemble import process_pool
 from uavland.studies.dataset import _differences, fingerprint
-from uavland.studies.execution import is_cluster, process_pool, run_batches
+from uavland.studies.execution import is_cluster, run_batches
 from uavland.studies.tune_objective import (
     CONSTRAINTS,
     DEFAULT_SPACE,
