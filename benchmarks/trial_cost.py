@@ -126,6 +126,27 @@ def breakdown(trials: int) -> dict:
     return out
 
 
+def law_harness():
+    """A compiled loop that evaluates the sampled loop's law (``sampled_loop._law``, force and
+    L's parts, work arrays made once) at every state row of Y: (Y, n, code, args, pairs, cut,
+    delta, held) -> the sum of L, for timing."""
+    import numba
+    import numpy as np
+
+    from uavland.compiled.forces import force_with_work
+    from uavland.solvers.sampled_loop import _law
+
+    @numba.njit
+    def h_law(Y, n, code, args, pairs, cut, delta, held):
+        xdot, out, s = np.empty(Y.shape[1]), np.empty((2 * n, 3)), 0.0
+        work = force_with_work(n)
+        for k in range(Y.shape[0]):
+            s += _law(Y[k], n, code, args, pairs, cut, delta, xdot, out, held, work)
+        return s
+
+    return h_law
+
+
 def loop_parts() -> dict:
     """us per control sample of the compiled loop's parts, over a recorded trial's states."""
     import numba
@@ -153,16 +174,9 @@ def loop_parts() -> dict:
     code, args, pairs, cut, delta, held, _, _ = inputs.law
     rp, rv, eta, oc, ro, cross = inputs.geometry
     kd, n = inputs.plant.kd, inputs.n
-    law, contact, propagate = sk._law, sk._earliest_contact, sk.propagate
+    contact, propagate = sk._earliest_contact, sk.propagate
     force_into, work_of = forces.force_parts_into, forces.force_with_work
-
-    @numba.njit
-    def h_law(Y, n, code, args, pairs, cut, delta, held):
-        xdot, out, s = np.empty(Y.shape[1]), np.empty((2 * n, 3)), 0.0
-        work = work_of(n)
-        for k in range(Y.shape[0]):
-            s += law(Y[k], n, code, args, pairs, cut, delta, xdot, out, held, work)
-        return s
+    h_law = law_harness()
 
     @numba.njit
     def h_force_preallocated(Y, n, code, args, pairs, cut):

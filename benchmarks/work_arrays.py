@@ -31,8 +31,6 @@ import argparse
 import os
 import subprocess
 import sys
-import tarfile
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -40,6 +38,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
 from timing import machine_header, save_json  # noqa: E402
+from trial_cost import _checkout, _timed, law_harness  # noqa: E402
 
 CASES = ("law", "rhs", "table1", "disturbed", "quadrotor", "random8")
 
@@ -63,12 +62,6 @@ def _per_state(fn, Y, *args, repeat: int) -> float:
     return 1e6 * best / Y.shape[0]
 
 
-def _timed(fn, *args) -> float:
-    start = time.perf_counter()
-    fn(*args)
-    return time.perf_counter() - start
-
-
 def child(case: str, repeat: int) -> float:
     """One case in this interpreter (sources from PYTHONPATH): us a state or ms a run."""
     import numba
@@ -78,7 +71,6 @@ def child(case: str, repeat: int) -> float:
     from uavland.compiled.forces import NO_ROWS
     from uavland.scenario import builtins, load_scenario
     from uavland.simulation.simulate import simulate
-    from uavland.solvers import sampled_loop as sk
 
     disturbed = load_scenario(ROOT / "examples" / "paper-realizable-disturbed.yaml")
     if case == "law":
@@ -88,16 +80,7 @@ def child(case: str, repeat: int) -> float:
         Y, model = _states(disturbed)
         inputs = sm._Inputs(disturbed, model, 400.0, None, LandingCriteria())
         code, args, pairs, cut, delta, held, _, _ = inputs.law
-        law, work_of = sk._law, forces.force_with_work
-
-        @numba.njit
-        def laws(Y, n, code, args, pairs, cut, delta, held):
-            xdot, out, s = np.empty(Y.shape[1]), np.empty((2 * n, 3)), 0.0
-            work = work_of(n)
-            for k in range(Y.shape[0]):
-                s += law(Y[k], n, code, args, pairs, cut, delta, xdot, out, held, work)
-            return s
-
+        laws = law_harness()
         return _per_state(laws, Y, inputs.n, code, args, pairs, cut, delta, held, repeat=repeat)
     if case == "rhs":
         Y, model = _states(builtins.paper())
@@ -126,16 +109,12 @@ def child(case: str, repeat: int) -> float:
     return 1e3 * min(_timed(simulate, run[0], run[1]) for _ in range(repeat))
 
 
-def _checkout(commit: str, where: Path) -> Path:
-    """``git archive commit src`` under where (once; kept with its numba cache)."""
-    src = where / commit / "src"
+def _base_src(commit: str, where: Path) -> Path:
+    """``commit``'s src under where/commit, unpacked once (kept with its numba cache)."""
+    src = where / commit / "old" / "src"
     if not src.exists():
-        where.mkdir(parents=True, exist_ok=True)
-        archive = where / f"{commit}.tar"
-        with open(archive, "wb") as fh:
-            subprocess.run(["git", "archive", commit, "src"], cwd=ROOT, stdout=fh, check=True)
-        with tarfile.open(archive) as tar:
-            tar.extractall(where / commit, filter="data")
+        (where / commit).mkdir(parents=True, exist_ok=True)
+        _checkout(commit, where / commit)
     return src
 
 
@@ -160,7 +139,7 @@ def main() -> None:
     if args.child:
         print(child(args.child, args.repeat))
         return
-    trees = {"base": _checkout(args.base, Path(args.base_dir)), "this": ROOT / "src"}
+    trees = {"base": _base_src(args.base, Path(args.base_dir)), "this": ROOT / "src"}
     for src in trees.values():  # numba's caches made or loaded (not timed)
         _in_child(src, "law", 1)
         _in_child(src, "quadrotor", 1)

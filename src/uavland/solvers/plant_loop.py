@@ -108,8 +108,8 @@ def fly_quads(x, n, tau, command, wind, qp, qc, S, S_next, phase, forcing, kd_ef
     S (n, NS) the states at the interval's start; S_next (n, NS) their ends; forcing, kd_eff
     (2 n, 3), (2 n,): the UAV rows set to the mean acceleration over the interval, no damping;
     rep (n, NREP) each UAV's interval report (:mod:`uavland.plants.quadrotor_control`); work:
-    :func:`~uavland.plants.quadrotor_control.interval_work`'s arrays (overwritten; the caller
-    makes them once: nine small allocations cost an eighth of an interval flown).
+    :func:`~uavland.plants.quadrotor_control.interval_work`'s arrays (overwritten; made once by
+    the caller, not once a control sample).
     Returns (status, UAV): STATUS_OK or the first UAV's failure (non-finite, flipped)."""
     for i in range(n):
         if phase[i] == 2:  # landed: carried with its deck, its plant at rest

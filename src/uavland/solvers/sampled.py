@@ -246,6 +246,7 @@ def _plant_inputs(scenario, x0: np.ndarray, own: np.ndarray):
     hover where the UAVs start, cars at rest (or rolling along their initial velocity) headed
     for their targets."""
     from uavland.plants import quadrotor as quad
+    from uavland.plants.quadrotor_control import interval_work
     from uavland.solvers import plant_loop as pl
     from uavland.solvers import sampled_loop as sk
 
@@ -291,6 +292,7 @@ def _plant_inputs(scenario, x0: np.ndarray, own: np.ndarray):
         car_reports=np.zeros((n, pl.PLANT_WIDTH)),
         report=np.zeros((2 * n, pl.PLANT_WIDTH)),
         car_accel=np.zeros((n, 3)),
+        quad_work=interval_work(),
     )
     return plants, state
 

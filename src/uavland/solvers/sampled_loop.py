@@ -46,7 +46,6 @@ from uavland.compiled.gaps import LANDING_CAP
 from uavland.compiled.jit import inline, jit
 from uavland.compiled.pairs import max_move2
 from uavland.loop.estimation import E_ACC, E_NEES, E_POS, E_VEL, TRACKING, sense_and_estimate
-from uavland.plants.quadrotor_control import interval_work
 from uavland.plants.quadrotor_dynamics import tilt_angle, translational_state
 from uavland.plants.track import track_state
 from uavland.solvers import plant_loop as pl
@@ -210,7 +209,9 @@ class PlantState(NamedTuple):
     """The plants' states (updated in place): quadrotors (n, NS) and their ends over an
     interval, their interval reports (n, NREP); cars (n, 5) and their ends, their interval
     counts (n, PLANT_WIDTH); the run's report per body (2 n, PLANT_WIDTH); each car's mean
-    acceleration over the last interval (n, 3) m/s^2 (what its UAV knows of its deck)."""
+    acceleration over the last interval (n, 3) m/s^2 (what its UAV knows of its deck); the
+    quadrotors' work arrays (:func:`~uavland.plants.quadrotor_control.interval_work`, made once
+    a run, overwritten by every interval flown)."""
 
     quads: np.ndarray
     quads_next: np.ndarray
@@ -220,6 +221,7 @@ class PlantState(NamedTuple):
     car_reports: np.ndarray
     report: np.ndarray
     car_accel: np.ndarray
+    quad_work: tuple
 
 
 class Estimation(NamedTuple):
@@ -606,7 +608,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
     own, tracks, track_t0, track_dt = motion
     phase, held_offset, touchdowns = landing
     quads, q_vehicle, q_control, max_saturation, cars_on, car = plants
-    S, S_next, rep_q, cars, cars_next, rep_c, plant_report, car_accel = plant_state
+    S, S_next, rep_q, cars, cars_next, rep_c, plant_report, car_accel, _ = plant_state
     plants_on = quads or cars_on
     deck_accel = np.zeros((n, 3))
     sensed = estimation.on
@@ -624,7 +626,6 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
     nxt = np.empty_like(x)
     xdot = np.empty_like(x)
     work = force_with_work(n)
-    quad_work = interval_work()
     reach_of = np.empty(m)
     noisy = noise.shape[0] > 0
     fractional = delay_fraction > 0.0
@@ -769,7 +770,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
                 for a in range(3):
                     wind_row[0, a] = wind_mean[a] + gust[a]
                 failed = _fly(x, n, rest, applied, wind_row, plants, plant_state, own, phase,
-                              forcing, kd_eff, quad_work)  # fmt: skip
+                              forcing, kd_eff)  # fmt: skip
                 if failed >= 0:
                     return PLANT_FAILED, k, t_k + t_in
             t_hit = _earliest_contact(x, n, forcing, kd_eff, rest, rp, rv, eta, oc, ro, reach_of)
@@ -784,7 +785,7 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
             span = rest if t_hit < 0.0 else t_hit
             if plants_on and event == DECK and span < rest:  # the plants flown to the event only
                 _fly(x, n, span, applied, wind_row, plants, plant_state, own, phase, forcing,
-                     kd_eff, quad_work)  # fmt: skip
+                     kd_eff)  # fmt: skip
             if first:
                 tr.landing_segments(track, k, x, forcing, n, t_k, span)
                 first = False
@@ -835,13 +836,11 @@ def run_samples(x, k0, k1, chunk_start, h, t_end, n, law, geometry, plant, link,
 
 
 @jit
-def _fly(x, n, tau, command, wind, plants, plant_state, own, phase, forcing, kd_eff, quad_work):
+def _fly(x, n, tau, command, wind, plants, plant_state, own, phase, forcing, kd_eff):
     """The plants over tau with the held commands: quadrotors and cars to their ends, their
-    rows of forcing and kd_eff to the mean acceleration over tau (quad_work: the quadrotors'
-    work arrays, :func:`~uavland.plants.quadrotor_control.interval_work`). Returns a failed
-    UAV, or -1."""
+    rows of forcing and kd_eff to the mean acceleration over tau. Returns a failed UAV, or -1."""
     quads, q_vehicle, q_control, _, cars_on, car = plants
-    S, S_next, rep_q, cars, cars_next, rep_c, _, _ = plant_state
+    S, S_next, rep_q, cars, cars_next, rep_c, _, _, quad_work = plant_state
     if quads:
         status, who = pl.fly_quads(x, n, tau, command, wind, q_vehicle, q_control, S, S_next,
                                    phase, forcing, kd_eff, rep_q, quad_work)  # fmt: skip
@@ -857,7 +856,7 @@ def plant_commit(x, n, tau, plants, plant_state, own, phase):
     """:func:`~uavland.solvers.plant_loop.commit_plants` of the grouped inputs: the UAV held at
     full thrust too long, or -1."""
     quads, _, _, max_saturation, cars_on, _ = plants
-    S, S_next, rep_q, cars, cars_next, rep_c, report, _ = plant_state
+    S, S_next, rep_q, cars, cars_next, rep_c, report, _, _ = plant_state
     return pl.commit_plants(x, n, tau, quads, S, S_next, rep_q, not cars_on, cars, cars_next,
                             rep_c, own, phase, report, max_saturation)  # fmt: skip
 

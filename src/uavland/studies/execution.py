@@ -8,10 +8,9 @@ common with it). ``scheduler``: "processes" (default, one process per core), "th
 
 "processes" runs on :func:`uavland.simulation.ensemble.process_pool`'s workers (forked from
 simulate_many's warm fork server; without the main module from stdin or an unguarded script),
-one task at a time each (Dask's ``chunksize`` 1: with its default of 6 a worker took six
-batches at once, and at a study's end one worker could still hold six while the other had
-none: 1000 quadrotor trials in 32 batches on 2 workers ran 18 batches on one and 14 on the
-other).
+one task at a time each (Dask's ``chunksize`` 1: with its default of 6 a worker takes six
+batches at once, and at a study's end one worker can still hold six while the other has none;
+measured in docs/performance.md).
 
 On a cluster a batch whose worker dies (a lost machine, ``kill -9``, the out-of-memory
 killer) is run again on another worker by the scheduler. A batch that has killed every
