@@ -7,7 +7,8 @@ What changed (results bit for bit the same): the all-pairs terms of the law (bel
 wrote six arrays they allocated at every call; they now use a scratch array of the force's work
 set (``forces.force_with_work``: made once a run by CVODE's RHS callback, the sampled loop and
 the diagnostics). The quadrotors' work arrays are made once a run (in the sampled loop's
-PlantState), not once a control sample, and a car step takes its heading's cos and sin from the step before.
+PlantState), not once a control sample, and a car step takes its heading's cos and sin from
+the step before.
 
 Cases, each timed in a fresh interpreter per tree (best of ``--repeat``), the trees one after
 the other for every case so both see the same machine load:
