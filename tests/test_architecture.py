@@ -24,7 +24,10 @@ PACKAGE = SRC / "uavland"
 # Bottom to top (docs/architecture.md, "The packages"). The top-level modules other than the
 # package itself are utilities, below everything.
 LAYERS = [
-    ("utilities", ("uavland.version", "uavland.atomic", "uavland.fileformat")),
+    (
+        "utilities",
+        ("uavland.version", "uavland.atomic", "uavland.fileformat", "uavland.compile_clock"),
+    ),
     ("model", ("uavland.model",)),
     ("compiled", ("uavland.compiled",)),
     ("plants", ("uavland.plants",)),
@@ -58,7 +61,13 @@ KERNEL_DECORATORS = {"jit", "inline", "pjit", "cfunc", "intrinsic"}
 # Attributes with a leading underscore that are public API of the standard library
 NAMEDTUPLE_API = {"_fields", "_replace", "_asdict", "_make"}
 
-TOP_LEVEL_MODULES = {"uavland", "uavland.version", "uavland.atomic", "uavland.fileformat"}
+TOP_LEVEL_MODULES = {
+    "uavland",
+    "uavland.version",
+    "uavland.atomic",
+    "uavland.fileformat",
+    "uavland.compile_clock",
+}
 
 
 def _module_name(path: Path) -> str:
@@ -367,7 +376,13 @@ def test_fmt_skip_only_in_numba_code():
 
 def test_at_most_a_handful_of_top_level_modules():
     top = sorted(p.name for p in PACKAGE.glob("*.py"))
-    assert top == ["__init__.py", "atomic.py", "fileformat.py", "version.py"], top
+    assert top == [
+        "__init__.py",
+        "atomic.py",
+        "compile_clock.py",
+        "fileformat.py",
+        "version.py",
+    ], top
 
 
 HISTORY = re.compile(

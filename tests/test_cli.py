@@ -402,12 +402,16 @@ def test_run_calls_the_plotting_hooks_in_the_temp_folder(tmp_path, monkeypatch, 
 
     def figures(result, out_dir, formats=("png",)):
         calls.append(("figures", out_dir.name, formats, result.t[-1]))
-        return []
+        paths = [out_dir / "one.png", out_dir / "one.svg"]
+        for path in paths:
+            path.write_bytes(path.suffix.encode())
+        return paths
 
-    def report(run_dir):
-        # The report sees the finished data files, in the folder that is not yet renamed.
+    def report(run_dir, pngs=None):
+        # The report sees the finished data files, in the folder that is not yet renamed, and
+        # embeds the PNGs just written instead of drawing them again.
         have = {p.name for p in run_dir.iterdir()}
-        calls.append(("report", run_dir.name, {"result.npz", "summary.json"} <= have))
+        calls.append(("report", run_dir.name, {"result.npz", "summary.json"} <= have, pngs))
         return run_dir / "report.html"
 
     monkeypatch.setattr(plotting, "write_figures", figures)
@@ -416,7 +420,7 @@ def test_run_calls_the_plotting_hooks_in_the_temp_folder(tmp_path, monkeypatch, 
     assert main(["run", "single", "--t-end", "5", "--out", str(out), "--svg"]) == 0
     (fig_call, rep_call) = calls
     assert fig_call[0] == "figures" and fig_call[1] != "r" and fig_call[2] == ("png", "svg")
-    assert rep_call == ("report", fig_call[1], True)
+    assert rep_call == ("report", fig_call[1], True, {"one": b".png"})
 
 
 def test_animate_passes_its_options(tmp_path, monkeypatch, capsys):

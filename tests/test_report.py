@@ -70,6 +70,12 @@ def test_report_embeds_every_figure_as_png(page):
         assert f'id="{stem}"' in page
 
 
+def _floats(spec) -> np.ndarray:
+    """A coordinate array of the scene: plotly.js's base64 typed-array form, float32."""
+    assert spec["dtype"] == "f4"
+    return np.frombuffer(base64.b64decode(spec["bdata"]), dtype="<f4")
+
+
 def test_scene_frames_show_the_bodies_at_their_times(result):
     n_frames = 25
     fig = scene_figure(result, n_frames=n_frames)
@@ -79,7 +85,7 @@ def test_scene_frames_show_the_bodies_at_their_times(result):
     # The last trace of each frame holds the body centres: UAVs then platforms.
     for k in (0, n_frames - 1):
         markers = fig.frames[k].data[-1]
-        xyz = np.stack([markers.x, markers.y, markers.z], axis=1)
+        xyz = np.stack([_floats(markers.x), _floats(markers.y), _floats(markers.z)], axis=1)
         j = int(np.searchsorted(result.t, times[k]))
         expected = np.concatenate([result.uav_pos[j], result.platform_pos[j]])
         # float32 storage: relative error below 2**-23 of the workspace size.

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from uavland.compile_clock import CLOCK
 from uavland.fileformat import InputError
 
 __all__ = ["main", "build_parser"]
@@ -41,6 +42,7 @@ from uavland.cli.commands import (  # noqa: F401  (EXIT_RUN_FAILED: part of the 
     _cmd_validate,
     _raise_interrupt,
     close_clients,
+    compile_note,
 )
 from uavland.cli.tune import cmd_tune as _cmd_tune
 
@@ -520,7 +522,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, _raise_interrupt)
     try:
-        return args.func(args)
+        with CLOCK.on_first_compile(compile_note(args)):
+            return args.func(args)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT

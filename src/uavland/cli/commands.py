@@ -11,9 +11,11 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from uavland.atomic import removing_new_parents
+from uavland.compile_clock import CLOCK
 from uavland.fileformat import InputError, check_writable, suggest, writing
 from uavland.scenario import unknown_law
 
@@ -38,6 +40,26 @@ def _check_interrupt() -> None:
     """Raise KeyboardInterrupt if SIGINT/SIGTERM arrived, even if it was swallowed."""
     if _SIGNALLED:
         raise KeyboardInterrupt
+
+
+COMPILE_NOTE = (
+    "note: numba is compiling uavland's kernels, once after an install or an upgrade (about a "
+    "minute on 2 cores); later runs load them from its cache"
+)
+
+
+def compile_note(args) -> Callable[[], None]:
+    """What to do at the command's first numba compile: say so in one line on an interactive
+    stderr (not with --quiet), above any progress bar."""
+
+    def note() -> None:
+        if getattr(args, "quiet", False) or not sys.stderr.isatty():
+            return
+        from tqdm import tqdm
+
+        tqdm.write(COMPILE_NOTE, file=sys.stderr)
+
+    return note
 
 
 def _check_law_option(args) -> None:
@@ -186,19 +208,20 @@ def _cmd_run(args) -> int:
     with removing_new_parents(out):
         check_writable(out)  # before the run, not after it
         show_bar = not args.quiet and sys.stderr.isatty()
-        start = time.perf_counter()
+        start, compiling = time.perf_counter(), CLOCK.seconds
         with runfolder.progress_bar(t_end, show_bar) as update:
             result = simulate(
                 scenario, t_eval=t_eval, max_points=_every_sample(scenario), progress=update
             )
         _check_interrupt()
-        wall = time.perf_counter() - start
+        wall, compiling = time.perf_counter() - start, CLOCK.seconds - compiling
         with writing(out):
             written = runfolder.write_run(
                 result,
                 out,
                 scenario_source=source,
                 wall_time_s=wall,
+                compile_time_s=compiling,
                 command=["uavland", *args.argv],
                 figures=not args.no_figures,
                 svg=args.svg,
@@ -207,7 +230,7 @@ def _cmd_run(args) -> int:
             )
     for w in written.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    lines = runfolder.summary_lines(result, out, wall)
+    lines = runfolder.summary_lines(result, out, wall, compiling)
     print(lines[0] if args.quiet else "\n".join(lines))
     return EXIT_OK if result.status.ok else EXIT_RUN_FAILED
 

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numba as nb
 
+from uavland.compile_clock import CLOCK
+
 __all__ = [
     "SOURCE_KEY",
     "CACHE_DIR",
@@ -106,5 +108,21 @@ def njit(**options) -> Callable:
 
 def cfunc(signature, **options) -> Callable:
     """A C callback of ``signature`` (numba ``cfunc`` with ``options``), cached under the keyed
-    folder."""
-    return _keyed(nb.cfunc(signature, cache=True, **options))
+    folder. It compiles (or loads) when defined, with no numba event, so a compile is reported
+    to :data:`uavland.compile_clock.CLOCK` here."""
+    decorator = _keyed(nb.cfunc(signature, cache=True, **options))
+
+    def define(function):
+        CLOCK.enter()
+        try:
+            made = decorator(function)
+            if not made.cache_hits:
+                CLOCK.compiled()
+        finally:
+            CLOCK.leave()
+        return made
+
+    return define
+
+
+CLOCK.listen()

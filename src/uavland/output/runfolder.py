@@ -134,6 +134,7 @@ def summary_of(
     scenario_source: str,
     wall_time_s: float,
     command: Sequence[str],
+    compile_time_s: float | None = None,
 ) -> dict:
     """The content of summary.json for ``result`` (docs/cli.md lists the keys)."""
     return {
@@ -155,6 +156,7 @@ def summary_of(
         "contact": None if result.contact is None else vars(result.contact),
         "contact_time": result.contact_time,
         "wall_time_s": wall_time_s,
+        "compile_time_s": compile_time_s,
         "samples": int(result.t.size),
         "envelope_ok": result.metrics.envelope_ok,
         "metrics": result.metrics.to_dict(),
@@ -173,10 +175,13 @@ def _write_plots(result: Result, folder: Path, figures: bool, svg: bool, report:
     so it propagates and the caller's atomic folder is removed.
     """
     warnings = []
+    pngs = None
     if figures:
         try:
             formats = ("png", "svg") if svg else ("png",)
-            plotting.write_figures(result, folder, formats=formats)
+            written = plotting.write_figures(result, folder, formats=formats)
+            # the report embeds these files rather than drawing each figure again
+            pngs = {p.stem: p.read_bytes() for p in written if p.suffix == ".png"}
         except OSError:
             raise
         except Exception as exc:  # noqa: BLE001 - the simulation data must survive
@@ -184,7 +189,7 @@ def _write_plots(result: Result, folder: Path, figures: bool, svg: bool, report:
     if report:
         try:
             # from the folder's own result.npz: what `uavland report` would show later
-            plotting.write_report(folder)
+            plotting.write_report(folder, pngs=pngs)
         except OSError:
             raise
         except Exception as exc:  # noqa: BLE001
@@ -198,6 +203,7 @@ def write_run(
     *,
     scenario_source: str = "<python>",
     wall_time_s: float = float("nan"),
+    compile_time_s: float | None = None,
     command: Sequence[str] = (),
     figures: bool = True,
     svg: bool = False,
@@ -207,7 +213,8 @@ def write_run(
     """Write the run folder of ``result`` at ``folder`` (which must not exist), atomically.
 
     scenario_source: the file or built-in name the scenario came from (summary.json);
-    wall_time_s: seconds the simulation took; command: the command line, for the record;
+    wall_time_s: seconds the simulation took; compile_time_s: how many of them numba spent
+    compiling kernels (None: not measured); command: the command line, for the record;
     figures, svg, report: which plots to write (a plot that fails is a warning);
     before_commit: called just before the folder is renamed into place (raise to abandon it,
     e.g. on an interrupt).
@@ -228,6 +235,7 @@ def write_run(
             scenario_text=scenario_text,
             scenario_source=scenario_source,
             wall_time_s=wall_time_s,
+            compile_time_s=compile_time_s,
             command=command,
         )
         (tmp / "summary.json").write_text(
@@ -266,13 +274,15 @@ def _fmt(value: float | None, unit: str = "", spec: str = ".4g") -> str:
     return "-" if value is None else f"{value:{spec}}{unit}"
 
 
-def summary_lines(result: Result, out: Path, wall: float) -> list[str]:
-    """The lines `uavland run` prints about a finished run (the first one alone with -q)."""
+def summary_lines(result: Result, out: Path, wall: float, compiling: float = 0.0) -> list[str]:
+    """The lines `uavland run` prints about a finished run (the first one alone with -q);
+    ``compiling``: seconds of ``wall`` numba spent compiling (named from half a second)."""
     m = result.metrics
+    compiled = f", {compiling:.1f} s of it compiling numba kernels" if compiling >= 0.5 else ""
     lines = [
         f"{result.scenario.name}: {result.status.value}, run ended at t = {result.t_final:.6g} s "
         f"(law {result.law}, rtol {result.rtol:g}, atol {result.atol:g}; "
-        f"{m.steps} steps, {wall:.1f} s)",
+        f"{m.steps} steps, {wall:.1f} s{compiled})",
     ]
     if result.status.value != "landed" or result.message != "reached t_end; every pair landed":
         lines.append(f"  {result.message}")  # also a landed run's notes (e.g. L rose)

@@ -78,6 +78,10 @@ FIGURE_NAMES: dict[str, tuple[str, dict]] = {
 }
 
 
+# The figure files' resolution; the report embeds the same PNGs (a run folder renders each once).
+FIGURE_DPI = 200
+
+
 def figure_names(result) -> dict[str, tuple[str, dict]]:
     """:data:`FIGURE_NAMES` and, for a run on vehicle dynamics, its plant figures."""
     return {**FIGURE_NAMES, **plant_figures.plant_figure_names(result)}
@@ -568,7 +572,7 @@ def _symlog_rate_axis(ax, rate: np.ndarray) -> None:
     ax.set_ylim(-(10.0**top_exp), max(high, 0.0) * 1.5 + lin)
 
 
-def figure_png(fig: Figure, dpi: int = 200) -> bytes:
+def figure_png(fig: Figure, dpi: int = FIGURE_DPI) -> bytes:
     """The figure as PNG bytes."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
@@ -576,7 +580,7 @@ def figure_png(fig: Figure, dpi: int = 200) -> bytes:
 
 
 def write_figures(
-    result, out_dir: Path, formats: Sequence[str] = ("png",), *, dpi: int = 200
+    result, out_dir: Path, formats: Sequence[str] = ("png",), *, dpi: int = FIGURE_DPI
 ) -> list[Path]:
     """Write every figure of :func:`figure_names` into ``out_dir``, one file per format.
 

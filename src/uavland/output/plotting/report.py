@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +32,7 @@ from uavland.output.plotting.scene import (
 )
 from uavland.simulation.result import Result
 
-__all__ = ["write_report", "report_html", "scene_figure", "REPORT_NAME"]
+__all__ = ["write_report", "report_html", "scene_figure", "scene_spec", "REPORT_NAME"]
 
 REPORT_NAME = "report.html"
 DETAILED_PAIRS = 12  # up to this many pairs the 3-D view draws spheres and trails
@@ -48,11 +49,19 @@ _FIGURE_TITLES = {
 }
 
 
-def write_report(run_dir: Path, *, result: Result | None = None, n_frames: int = 121) -> Path:
+def write_report(
+    run_dir: Path,
+    *,
+    result: Result | None = None,
+    n_frames: int = 121,
+    pngs: Mapping[str, bytes] | None = None,
+) -> Path:
     """Write ``run_dir/report.html`` of ``result``, atomically; return its path.
 
     result: the run to report; None reads ``run_dir/result.npz``. Raises FileNotFoundError
-    (one line, naming the file) when there is no result to read.
+    (one line, naming the file) when there is no result to read. pngs: figures of this very
+    result already rendered (stem -> PNG bytes, as the run folder's files), embedded instead of
+    drawn again.
     """
     run_dir = Path(run_dir)
     if result is None:
@@ -62,15 +71,28 @@ def write_report(run_dir: Path, *, result: Result | None = None, n_frames: int =
         result = Result.load(source)
     from uavland.output.plotting.flight_section import flight_section_html
 
-    page = report_html(result, n_frames=n_frames, extra_html=flight_section_html(run_dir))
+    page = report_html(
+        result, n_frames=n_frames, extra_html=flight_section_html(run_dir), pngs=pngs
+    )
     return atomic_write(run_dir / REPORT_NAME, lambda fh: fh.write(page), binary=False)
 
 
 # -- the 3-D scene ------------------------------------------------------------------------
-def _f32(a) -> np.ndarray:
-    # float32 halves the embedded size (plotly writes typed arrays as base64); centimetre
-    # precision is far below what a screen shows.
-    return np.asarray(a, dtype=np.float32)
+def _f32(a) -> dict:
+    """``a`` as float32 in plotly.js's base64 typed-array form (as plotly writes a numpy
+    array): half the size of float64, and centimetre precision is far below what a screen
+    shows."""
+    a = np.ascontiguousarray(a, dtype="<f4")
+    spec = {"dtype": "f4", "bdata": base64.b64encode(a.tobytes()).decode("ascii")}
+    if a.ndim > 1:
+        spec["shape"] = ", ".join(str(size) for size in a.shape)
+    return spec
+
+
+def _trace(kind: str, **props) -> dict:
+    """A plotly trace as a plain dict: the report serialises the scene without plotly's Python
+    validation, its maintainers' advice for figures of many frames (docs/figures.md)."""
+    return {"type": kind, **props}
 
 
 def _sphere(centre, radius, grid) -> dict:
@@ -94,7 +116,7 @@ def _flat_surface(colour: str, opacity: float, name: str, **kw) -> dict:
     }
 
 
-def _static_traces(go, r, eta, body_grid, big_grid) -> list:
+def _static_traces(r, eta, body_grid, big_grid) -> list:
     """The traces that do not move: workspace box, obstacles, targets, the faint full paths."""
     p = r.scenario.params
     traces = []
@@ -105,7 +127,8 @@ def _static_traces(go, r, eta, body_grid, big_grid) -> list:
         by += [*ys, None]
         bz += [*zs, None]
     traces.append(
-        go.Scatter3d(
+        _trace(
+            "scatter3d",
             x=bx,
             y=by,
             z=bz,
@@ -117,14 +140,16 @@ def _static_traces(go, r, eta, body_grid, big_grid) -> list:
     )
     for j, (centre, radius) in enumerate(zip(p.obstacle_center, p.obstacle_radius, strict=True)):
         traces.append(
-            go.Surface(
+            _trace(
+                "surface",
                 **_sphere(centre, radius, big_grid),
                 **_flat_surface(OBSTACLE_COLOUR, 0.45, f"obstacle {j} (r = {radius:g} m)"),
             )
         )
     for i, (centre, radius) in enumerate(zip(p.target, p.target_radius, strict=True)):
         traces.append(
-            go.Surface(
+            _trace(
+                "surface",
                 **_sphere(centre, radius, body_grid),
                 **_flat_surface(TARGET_COLOUR, 0.3, f"target {i} (r = {radius:g} m)"),
             )
@@ -133,7 +158,8 @@ def _static_traces(go, r, eta, body_grid, big_grid) -> list:
         c = pair_colour(i)
         for pos, dash, who in ((r.uav_pos, "solid", "UAV"), (r.platform_pos, "dash", "platform")):
             traces.append(
-                go.Scatter3d(
+                _trace(
+                    "scatter3d",
                     x=_f32(pos[:, i, 0]),
                     y=_f32(pos[:, i, 1]),
                     z=_f32(pos[:, i, 2]),
@@ -147,7 +173,7 @@ def _static_traces(go, r, eta, body_grid, big_grid) -> list:
     return traces
 
 
-def _moving_traces(go, r, uav, plat, k: int, body_grid) -> list:
+def _moving_traces(r, uav, plat, k: int, body_grid) -> list:
     """The animated traces at frame k (same order every frame): per pair (up to
     DETAILED_PAIRS pairs) the UAV and platform spheres and trails, then every body centre.
 
@@ -158,20 +184,23 @@ def _moving_traces(go, r, uav, plat, k: int, body_grid) -> list:
     for i in range(n if n <= DETAILED_PAIRS else 0):
         c = pair_colour(i)
         out.append(
-            go.Surface(
+            _trace(
+                "surface",
                 **_sphere(plat[k, i], p.platform_radius[i], body_grid),
                 **_flat_surface(c, 0.55, f"platform {i}"),
             )
         )
         out.append(
-            go.Surface(
+            _trace(
+                "surface",
                 **_sphere(uav[k, i], p.uav_radius[i], body_grid),
                 **_flat_surface(c, 1.0, f"UAV {i}"),
             )
         )
         for pos, dash, who in ((uav, "solid", "UAV"), (plat, "dash", "platform")):
             out.append(
-                go.Scatter3d(
+                _trace(
+                    "scatter3d",
                     x=_f32(pos[: k + 1, i, 0]),
                     y=_f32(pos[: k + 1, i, 1]),
                     z=_f32(pos[: k + 1, i, 2]),
@@ -185,7 +214,8 @@ def _moving_traces(go, r, uav, plat, k: int, body_grid) -> list:
     centres = np.concatenate([uav[k], plat[k]], axis=0)
     labels = [f"UAV {i}" for i in range(n)] + [f"platform {i}" for i in range(n)]
     out.append(
-        go.Scatter3d(
+        _trace(
+            "scatter3d",
             x=_f32(centres[:, 0]),
             y=_f32(centres[:, 1]),
             z=_f32(centres[:, 2]),
@@ -256,42 +286,49 @@ def _controls(times) -> tuple[dict, dict]:
 
 
 def scene_figure(result, *, n_frames: int = 121):
-    """The interactive 3-D plotly Figure of a run, with frames at :func:`frame_times`.
+    """The interactive 3-D plotly Figure of a run (:func:`scene_spec`, validated by plotly)."""
+    import plotly.graph_objects as go
+
+    return go.Figure(scene_spec(result, n_frames=n_frames))
+
+
+def scene_spec(result, *, n_frames: int = 121) -> dict:
+    """The interactive 3-D scene of a run as a plotly figure dict, with frames at
+    :func:`frame_times`.
 
     Static traces: workspace box, obstacles, targets, full paths (faint). Animated traces, per
     pair (up to :data:`DETAILED_PAIRS` pairs): UAV sphere, platform sphere, UAV trail, platform
     trail; and one marker trace with every body centre. The slider steps through the frames;
     a frame is the state at its time.
     """
-    import plotly.graph_objects as go
+    import plotly.io as pio
 
     r = result
     eta = [float(v) for v in r.scenario.params.workspace]
     times = frame_times(r, n_frames)
     uav, plat = positions_at(r, times)  # (K, n, 3)
     body_grid = unit_sphere(8, 16)
-    traces = _static_traces(go, r, eta, body_grid, unit_sphere(16, 32))
-    first = _moving_traces(go, r, uav, plat, 0, body_grid)
+    traces = _static_traces(r, eta, body_grid, unit_sphere(16, 32))
+    first = _moving_traces(r, uav, plat, 0, body_grid)
     animated = list(range(len(traces), len(traces) + len(first)))
     frames = [
-        go.Frame(
-            data=_moving_traces(go, r, uav, plat, k, body_grid),
-            traces=animated,
-            name=str(k),
-            layout={"title": {"text": _title(r, t)}},
-        )
+        {
+            "data": _moving_traces(r, uav, plat, k, body_grid),
+            "traces": animated,
+            "name": str(k),
+            "layout": {"title": {"text": _title(r, t)}},
+        }
         for k, t in enumerate(times)
     ]
     slider, play = _controls(times)
     big = max(eta)
-    fig = go.Figure(data=traces + first, frames=frames)
-    fig.update_layout(
-        template="plotly_white",
-        title={"text": _title(r, float(times[0]))},
-        height=760,
-        margin={"l": 0, "r": 0, "t": 50, "b": 0},
-        legend={"x": 0.0, "y": 0.95, "bgcolor": "rgba(255,255,255,0.7)"},
-        scene={
+    layout = {
+        "template": pio.templates["plotly_white"].to_plotly_json(),
+        "title": {"text": _title(r, float(times[0]))},
+        "height": 760,
+        "margin": {"l": 0, "r": 0, "t": 50, "b": 0},
+        "legend": {"x": 0.0, "y": 0.95, "bgcolor": "rgba(255,255,255,0.7)"},
+        "scene": {
             "xaxis": {"range": [0, eta[0]], "title": {"text": "x (m)"}},
             "yaxis": {"range": [0, eta[1]], "title": {"text": "y (m)"}},
             "zaxis": {"range": [0, eta[2]], "title": {"text": "z (m)"}},
@@ -303,10 +340,10 @@ def scene_figure(result, *, n_frames: int = 121):
                 "center": {"x": 0, "y": 0, "z": -0.1},
             },
         },
-        sliders=[slider],
-        updatemenus=[play],
-    )
-    return fig
+        "sliders": [slider],
+        "updatemenus": [play],
+    }
+    return {"data": traces + first, "frames": frames, "layout": layout}
 
 
 def _title(result, t: float) -> str:
@@ -472,16 +509,20 @@ def _feasibility_html(result) -> str:
 </table>"""
 
 
-def _figures_html(result) -> str:
+def _figures_html(result, pngs: Mapping[str, bytes] | None = None) -> str:
+    """Every figure of the run as an embedded PNG: from ``pngs`` where given, else drawn."""
     from uavland.output.plotting.figures import ResultPlotter, figure_names, figure_png
     from uavland.output.plotting.plant_figures import PLANT_FIGURES
 
     plotter = ResultPlotter(result)
+    pngs = pngs or {}
     parts = []
     titles = {**_FIGURE_TITLES, **{stem: title for stem, (_, title) in PLANT_FIGURES.items()}}
     for stem, (method, kwargs) in figure_names(result).items():
-        fig = getattr(plotter, method)(**kwargs)
-        data = base64.b64encode(figure_png(fig, dpi=130)).decode("ascii")
+        png = pngs.get(stem)
+        if png is None:
+            png = figure_png(getattr(plotter, method)(**kwargs))
+        data = base64.b64encode(png).decode("ascii")
         title = html.escape(titles.get(stem, stem))
         parts.append(
             f'<figure id="{stem}"><img alt="{title}" src="data:image/png;base64,{data}">'
@@ -504,7 +545,7 @@ def _estimate_html(result) -> str:
             "run was recorded with a stride (simulate with max_points above its sample count, "
             "as <code>uavland run</code> does for a run with sensing).</p>"
         )
-    data = base64.b64encode(figure_png(estimation.estimate_figure(result), dpi=130))
+    data = base64.b64encode(figure_png(estimation.estimate_figure(result)))
     title = html.escape(estimation.TITLE)
     return (
         f'<figure id="{estimation.STEM}"><img alt="{title}" '
@@ -531,14 +572,20 @@ figcaption { color: #555; font-size: 0.95em; }
 """
 
 
-def report_html(result, *, n_frames: int = 121, extra_html: str = "") -> str:
+def report_html(
+    result, *, n_frames: int = 121, extra_html: str = "", pngs: Mapping[str, bytes] | None = None
+) -> str:
     """The whole report page of a :class:`uavland.Result`, as one HTML string.
 
-    ``extra_html``: sections placed before the scenario (e.g. "Flying the plan").
+    ``extra_html``: sections placed before the scenario (e.g. "Flying the plan"); ``pngs``:
+    figures already rendered (:func:`write_report`).
     """
+    import plotly.io as pio
     from plotly.offline import get_plotlyjs
 
-    scene = scene_figure(result, n_frames=n_frames).to_html(
+    scene = pio.to_html(
+        scene_spec(result, n_frames=n_frames),
+        validate=False,
         full_html=False,
         include_plotlyjs=False,
         auto_play=False,
@@ -572,7 +619,7 @@ box). Slider times are spaced evenly in a mix of path length and log(1 + t / 1 s
 start and the slow finish both get frames.</p>
 {scene}
 <h2>Figures</h2>
-{_figures_html(result)}
+{_figures_html(result, pngs)}
 {extra_html}
 <h2>Scenario</h2>
 <pre>{html.escape(scenario_yaml)}</pre>
