@@ -64,3 +64,58 @@ def test_a_study_runs_from_stdin_and_from_a_script_without_the_guard(tmp_path, h
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ["done 3 3"]
+
+
+MAIN_LAW = """
+import uavland
+from uavland.scenario import builtins
+from uavland.studies import {module}
+
+
+@uavland.register_law
+class Mine(uavland.ControlLaw):
+    name = "mine"
+
+    def force(self, x, params):
+        return uavland.model.potentials.gradient(x, params)
+
+
+base = builtins.paper()
+settings = base.simulation.model_copy(update={{"law": "mine"}})
+base = base.model_copy(update={{"simulation": settings}})
+{call}
+"""
+
+CALLS = {
+    "robustness": ('robustness.robustness(base, 3, out="study", report=False)', "study"),
+    "sweep": ("sweep.run([base], t_end=1.0)", None),
+    "tune": ('tuning.tune(base, 2, out="tuned", report=False)', "tuned"),
+}
+
+
+@pytest.mark.parametrize("study", sorted(CALLS))
+@pytest.mark.parametrize("how", ["stdin", "script"])
+def test_a_study_needing_the_main_module_says_so_in_one_line(tmp_path, how, study):
+    """A law registered in a script without the guard, or in code from stdin: the workers,
+    started without the main module, would not know it (before: every trial a traceback,
+    "unknown law 'mine'"). Now one line names the fix, before anything is written."""
+    module = "tuning" if study == "tune" else study
+    call, folder = CALLS[study]
+    code = MAIN_LAW.format(module=module, call=call)
+    if how == "script":
+        (tmp_path / "study.py").write_text(code)
+        argv, stdin = [sys.executable, "study.py"], None
+    else:
+        argv, stdin = [sys.executable, "-"], code
+    proc = subprocess.run(
+        argv, input=stdin, cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 1
+    fix = {
+        "script": 'put the call under `if __name__ == "__main__":`',
+        "stdin": "save the code to a file and run that",
+    }[how]
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"RuntimeError: {study}: the runs need the law 'mine' (registered in")
+    assert fix in last and last.endswith('(or pass scheduler="synchronous" to run in this process)')
+    assert folder is None or not (tmp_path / folder).exists()

@@ -12,8 +12,10 @@ so that what the main module defines can be unpickled there. That goes wrong twi
 In both cases the workers here start without the main module (:func:`worker_context`), which
 is enough unless the runs need something defined there (a law class, a law registered by
 name, a Scenario subclass): then simulate_many fails at once with one line naming the fix
-(:func:`check_main`). ``python -c`` code and notebooks have no main file: their workers never
-import it, so only that last check applies.
+(:func:`check_main`; the studies' local workers check the same,
+:func:`uavland.simulation.ensemble.check_study`).
+``python -c`` code and notebooks have no main file: their workers never import it, so only that
+last check applies.
 """
 
 from __future__ import annotations
@@ -124,9 +126,14 @@ def defined_in_main(options: dict, laws: set, scenario_types: set[type]) -> str 
     return None
 
 
-def check_main(problem: str, what: str | None) -> None:
+def check_main(
+    problem: str,
+    what: str | None,
+    who: str = "simulate_many",
+    instead: str = "pass workers=0 to run in this process",
+) -> None:
     """Raise a one-line RuntimeError if the workers need ``__main__`` (``what``) and cannot
-    import it under ``problem``."""
+    import it under ``problem``; ``who`` starts the line, ``instead`` is the other way out."""
     if what is None or problem == GUARDED:
         return
     fix = {
@@ -137,9 +144,7 @@ def check_main(problem: str, what: str | None) -> None:
         UNGUARDED: "and each worker would run this script again; put the call under `if __name__ "
         '== "__main__":`',
     }[problem]
-    raise RuntimeError(
-        f"simulate_many: the runs need {what}, {fix} (or pass workers=0 to run in this process)"
-    )
+    raise RuntimeError(f"{who}: the runs need {what}, {fix} (or {instead})")
 
 
 @contextlib.contextmanager

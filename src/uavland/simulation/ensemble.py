@@ -60,6 +60,7 @@ __all__ = [
     "simulate_many",
     "light_result",
     "process_pool",
+    "check_study",
     "single_threaded_numba",
     "DEFAULT_SOLVER",
 ]
@@ -132,6 +133,17 @@ def process_pool(workers: int, problem: str | None = None) -> ProcessPoolExecuto
     problem = main_problem() if problem is None else problem
     context = worker_context(_pool_context(), import_main=problem not in (STDIN, UNGUARDED))
     return ProcessPoolExecutor(max_workers=workers, mp_context=context)
+
+
+def check_study(who: str, scenarios: Sequence[Scenario], options: dict) -> None:
+    """For a study about to run on :func:`process_pool`'s workers (the "processes" scheduler):
+    the one-line RuntimeError of simulate_many when its ``scenarios``, run with ``options`` (a
+    ``law`` there overrides each scenario's), need something of ``__main__`` that the workers
+    cannot import; ``who`` names the study."""
+    laws = {options.get("law") or s.simulation.law for s in scenarios}
+    laws = {law for law in laws if isinstance(law, str)}
+    what = defined_in_main(options, laws, {type(s) for s in scenarios})
+    check_main(main_problem(), what, who, 'pass scheduler="synchronous" to run in this process')
 
 
 def _run_chunk(scenarios: list[Scenario], max_points: int | None, options: dict) -> list[Result]:

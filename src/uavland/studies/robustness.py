@@ -39,6 +39,7 @@ import numpy as np
 
 from uavland.fileformat import InputError
 from uavland.scenario import Scenario, scenario_from_data
+from uavland.simulation.ensemble import check_study
 from uavland.studies.dataset import Dataset, SettingsMismatch, open_dataset
 from uavland.studies.execution import LOST, batches, run_batches
 from uavland.studies.sweep import summary_row
@@ -318,6 +319,8 @@ def robustness(
     trials = _check_count("trials", trials, 1)
     seed = _check_count("seed", seed, 0)
     uncertainties = Uncertainties() if uncertainties is None else uncertainties
+    if scheduler == "processes":
+        check_study("robustness", [scenario], {})
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")

@@ -36,6 +36,7 @@ from uavland.analysis.plant import plant_columns
 from uavland.atomic import atomic_path, atomic_write
 from uavland.fileformat import InputError
 from uavland.scenario import Scenario, scenario_from_data
+from uavland.simulation.ensemble import check_study
 from uavland.studies.dataset import Dataset, SettingsMismatch, open_dataset
 from uavland.studies.execution import LOST, batches, run_batches
 
@@ -264,6 +265,8 @@ def run(
     items = [r if isinstance(r, SweepRun) else SweepRun(r) for r in runs]
     simulate_options.pop("progress", None)
     simulate_options.pop("throw", None)
+    if scheduler == "processes":
+        check_study("sweep", [item.scenario for item in items], simulate_options)
     table: list[dict | None] = [None] * len(items)
 
     def done(batch: list[tuple[int, SweepRun]], rows: list[dict]) -> None:
@@ -325,6 +328,8 @@ def run_into(
     items = [r if isinstance(r, SweepRun) else SweepRun(r) for r in runs]
     simulate_options.pop("progress", None)
     simulate_options.pop("throw", None)
+    if scheduler == "processes":
+        check_study("sweep", [item.scenario for item in items], simulate_options)
     done = dataset.done_keys()
     todo = [(k, item) for k, item in enumerate(items) if k not in done]
     if todo:

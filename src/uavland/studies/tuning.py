@@ -34,7 +34,7 @@ import numpy as np
 
 from uavland.fileformat import InputError
 from uavland.scenario import Scenario
-from uavland.simulation.ensemble import process_pool
+from uavland.simulation.ensemble import check_study, process_pool
 from uavland.studies.dataset import _differences, fingerprint
 from uavland.studies.execution import is_cluster, run_batches
 from uavland.studies.tune_objective import (
@@ -254,6 +254,8 @@ def tune(
             if pair.gains is not None and getattr(pair.gains, key, None) is not None:
                 raise InputError(f"pairs[{i}].gains.{key}", "overrides a tuned gain; remove it")
     apply_params(scenario, {k: lo for k, (lo, _) in space.items()})  # the space is writable
+    if scheduler == "processes":
+        check_study("tune", [scenario], {})
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", f"{out} exists and is not a folder")
