@@ -43,8 +43,8 @@ def _check_interrupt() -> None:
 
 
 COMPILE_NOTE = (
-    "note: numba is compiling uavland's kernels, once after an install or an upgrade (about a "
-    "minute on 2 cores); later runs load them from its cache"
+    "note: numba is compiling uavland's kernels, once after an install or an upgrade (a minute "
+    "or two on 2 cores); later runs load them from its cache"
 )
 
 
