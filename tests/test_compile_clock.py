@@ -7,6 +7,7 @@ new signature always compiles), so the tests do not depend on the state of uavla
 
 from __future__ import annotations
 
+import io
 import json
 import sys
 import time
@@ -154,3 +155,21 @@ def test_run_without_a_compile_says_nothing_of_one(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "compiling" not in captured.out and "numba" not in captured.err
     assert json.loads((out / "summary.json").read_text())["compile_time_s"] == pytest.approx(0.0)
+
+
+def test_the_progress_bar_leaves_compile_time_out_of_its_clock(monkeypatch):
+    """A compile in the middle of a run (as a first run's): the bar's elapsed time and rate
+    are those of the simulation, not of numba (before: a time left of years)."""
+    stderr = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", stderr)
+    monkeypatch.setenv("UAVLAND_PROGRESS_DELAY", "0")
+    with runfolder.progress_bar(100.0, True) as update:
+        update(1.0)
+        CLOCK.enter()
+        CLOCK.compiled()
+        time.sleep(1.2)
+        CLOCK.leave()
+        update(50.0)
+        update(100.0)
+    last = stderr.getvalue().replace("\r", "\n").strip().splitlines()[-1]
+    assert "100/100 s [00:00<00:00]" in last, last

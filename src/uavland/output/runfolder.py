@@ -30,6 +30,7 @@ from pathlib import Path
 
 from uavland.analysis.plant import plant_summary
 from uavland.atomic import atomic_dir
+from uavland.compile_clock import CLOCK
 from uavland.output import plotting
 from uavland.output.tables import trajectory_columns, write_trajectory_csv, write_trajectory_parquet
 from uavland.scenario import scenario_to_yaml
@@ -81,7 +82,11 @@ def _versions() -> dict[str, str]:
 # the run's progress bar lives with the run folder it fills
 @contextlib.contextmanager
 def progress_bar(t_end: float, enabled: bool) -> Iterator[Callable[[float], None] | None]:
-    """A tqdm bar of simulated time on stderr, shown only if the run lasts more than 1 s."""
+    """A tqdm bar of simulated time on stderr, shown only if the run lasts more than 1 s.
+
+    The seconds numba spends compiling during the run are left out of the bar's clock (its
+    elapsed time, rate and time left), which would otherwise promise years after a first-run
+    compile; the command line says that it compiles (:func:`uavland.cli.commands.compile_note`)."""
     if not enabled:
         yield None
         return
@@ -104,7 +109,14 @@ def progress_bar(t_end: float, enabled: bool) -> Iterator[Callable[[float], None
         ),
     )
 
+    compiled = CLOCK.seconds
+
     def update(t: float) -> None:
+        nonlocal compiled
+        if CLOCK.seconds > compiled:
+            bar.start_t += CLOCK.seconds - compiled
+            bar.last_print_t += CLOCK.seconds - compiled
+            compiled = CLOCK.seconds
         bar.update(min(t, t_end) - bar.n)
 
     try:
