@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import sys
 import time
 
@@ -157,9 +158,10 @@ def test_run_without_a_compile_says_nothing_of_one(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["compile_time_s"] == pytest.approx(0.0)
 
 
-def test_the_progress_bar_leaves_compile_time_out_of_its_clock(monkeypatch):
-    """A compile in the middle of a run (as a first run's): the bar's elapsed time and rate
-    are those of the simulation, not of numba (before: a time left of years)."""
+def test_the_progress_bar_leaves_compile_time_out_of_its_rate(monkeypatch):
+    """A compile in the middle of a run (as a first run's): the bar's rate, and so its time
+    left, is the simulation's, not numba's (before: a time left of years); its elapsed time
+    is the wall time, and the finished bar is drawn."""
     stderr = io.StringIO()
     monkeypatch.setattr(sys, "stderr", stderr)
     monkeypatch.setenv("UAVLAND_PROGRESS_DELAY", "0")
@@ -169,7 +171,11 @@ def test_the_progress_bar_leaves_compile_time_out_of_its_clock(monkeypatch):
         CLOCK.compiled()
         time.sleep(1.2)
         CLOCK.leave()
+        time.sleep(0.15)  # past tqdm's least interval between prints (0.1 s)
         update(50.0)
         update(100.0)
-    last = stderr.getvalue().replace("\r", "\n").strip().splitlines()[-1]
-    assert "100/100 s [00:00<00:00]" in last, last
+    frames = stderr.getvalue().replace("\r", "\n").strip().splitlines()
+    half = [f for f in frames if " 50/100 s " in f]
+    # time left: 50 s of simulated time at 49 s per 0.15 s (before: per 1.35 s, "<00:01]")
+    assert half and half[-1].endswith("<00:00]"), frames
+    assert re.search(r"100/100 s \[00:0[1-9]<00:00\]$", frames[-1]), frames  # the wall time

@@ -84,9 +84,10 @@ def _versions() -> dict[str, str]:
 def progress_bar(t_end: float, enabled: bool) -> Iterator[Callable[[float], None] | None]:
     """A tqdm bar of simulated time on stderr, shown only if the run lasts more than 1 s.
 
-    The seconds numba spends compiling during the run are left out of the bar's clock (its
-    elapsed time, rate and time left), which would otherwise promise years after a first-run
-    compile; the command line says that it compiles (:func:`uavland.cli.commands.compile_note`)."""
+    The seconds numba spends compiling during the run are left out of the bar's rate and so
+    of its time left, which would otherwise promise years after a first-run compile (the
+    elapsed time stays the wall time; the command line says that it compiles,
+    :func:`uavland.cli.commands.compile_note`)."""
     if not enabled:
         yield None
         return
@@ -113,8 +114,7 @@ def progress_bar(t_end: float, enabled: bool) -> Iterator[Callable[[float], None
 
     def update(t: float) -> None:
         nonlocal compiled
-        if CLOCK.seconds > compiled:
-            bar.start_t += CLOCK.seconds - compiled
+        if CLOCK.seconds > compiled:  # tqdm's rate is over the time since its last print
             bar.last_print_t += CLOCK.seconds - compiled
             compiled = CLOCK.seconds
         bar.update(min(t, t_end) - bar.n)
