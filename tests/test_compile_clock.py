@@ -160,8 +160,8 @@ def test_run_without_a_compile_says_nothing_of_one(tmp_path, capsys):
 
 def test_the_progress_bar_leaves_compile_time_out_of_its_rate(monkeypatch):
     """A compile in the middle of a run (as a first run's): the bar's rate, and so its time
-    left, is the simulation's, not numba's (before: a time left of years); its elapsed time
-    is the wall time, and the finished bar is drawn."""
+    left, is the simulation's, not numba's (before: a first run's showed years left); its
+    elapsed time stays the wall time, and the finished bar is drawn."""
     stderr = io.StringIO()
     monkeypatch.setattr(sys, "stderr", stderr)
     monkeypatch.setenv("UAVLAND_PROGRESS_DELAY", "0")
@@ -171,11 +171,13 @@ def test_the_progress_bar_leaves_compile_time_out_of_its_rate(monkeypatch):
         CLOCK.compiled()
         time.sleep(1.2)
         CLOCK.leave()
-        time.sleep(0.15)  # past tqdm's least interval between prints (0.1 s)
-        update(50.0)
+        for t in (50.0, 75.0):
+            time.sleep(0.15)  # past tqdm's least interval between prints (0.1 s)
+            update(t)
         update(100.0)
     frames = stderr.getvalue().replace("\r", "\n").strip().splitlines()
-    half = [f for f in frames if " 50/100 s " in f]
-    # time left: 50 s of simulated time at 49 s per 0.15 s (before: per 1.35 s, "<00:01]")
-    assert half and half[-1].endswith("<00:00]"), frames
+    after = [f for f in frames if " 50/100 s " in f or " 75/100 s " in f]
+    # the first frame after the compile: 25 s of simulated time in 0.15 s, 25 s left (before:
+    # 49 s in 1.35 s, "<00:01]")
+    assert after and after[0].endswith("<00:00]"), frames
     assert re.search(r"100/100 s \[00:0[1-9]<00:00\]$", frames[-1]), frames  # the wall time

@@ -23,6 +23,7 @@ import platform
 import re
 import shutil
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from importlib import metadata
@@ -114,8 +115,9 @@ def progress_bar(t_end: float, enabled: bool) -> Iterator[Callable[[float], None
 
     def update(t: float) -> None:
         nonlocal compiled
-        if CLOCK.seconds > compiled:  # tqdm's rate is over the time since its last print
-            bar.last_print_t += CLOCK.seconds - compiled
+        if CLOCK.seconds > compiled:
+            # tqdm's rate is over the time since its last print (time.time), here numba's
+            bar.last_print_t = time.time()
             compiled = CLOCK.seconds
         bar.update(min(t, t_end) - bar.n)
 
