@@ -107,6 +107,9 @@ class Kernels:
         if self.shaped and self.law == "paper":
             raise ValueError("attraction: the printed law (paper) has no attraction shaping")
         target = np.hstack([p.target, p.attraction]) if self.shaped else p.target
+        # read-only as the other model arrays (Params' own): numba types read-only and writable
+        # arrays apart, and every kernel would compile twice, once for each
+        target.flags.writeable = False
         self._args = ModelArrays(  # the kernels take these unpacked, in this order
             uav_radius=c(p.uav_radius, dtype=float),
             platform_radius=c(p.platform_radius, dtype=float),
