@@ -578,3 +578,14 @@ def test_filled_pair_gains_are_the_gathered_ones():
     m[3, 1] = 2.0
     assert np.isnan(off_diagonal_value(m))
     assert np.isnan(off_diagonal_value(np.zeros((1, 1))))
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-realizable", "overfly"])
+def test_every_model_array_is_read_only(name):
+    """numba types read-only and writable arrays apart: one writable model array (a shaped
+    scenario's target rows were) makes every kernel taking it compile a second time."""
+    scenario = uavland.scenarios.get(name)
+    model = Kernels(scenario.params, "exact")
+    writable = [k for k, a in model._args._asdict().items() if a.flags.writeable]
+    assert writable == []
+    assert (scenario.params.attraction is not None) == (name == "paper-realizable")
