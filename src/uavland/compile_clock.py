@@ -1,5 +1,5 @@
 """Seconds numba has spent compiling in this process (not loading from its cache), and a hook
-called at the first compile: the command line says once that it is compiling (about a minute
+called at the first compile: the command line says once that it is compiling (a minute or two
 after an install or an upgrade), and `uavland run` reports the compile time apart from the
 run's.
 
