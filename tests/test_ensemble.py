@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import COLLIDE
+from python_runs import MAIN_LAW, run_python
 
 import uavland
 from uavland import scenarios
@@ -106,34 +107,6 @@ from uavland import scenarios, simulate_many
 results = simulate_many([scenarios.paper()] * 3, workers=2, chunk_size=1, t_end=2.0)
 print("done", len(results), results[0].status.value)
 """
-LAW = """
-import uavland
-@uavland.register_law
-class Mine(uavland.ControlLaw):
-    name = "mine"
-    def force(self, x, params):
-        return uavland.model.potentials.gradient(x, params)
-"""
-# a Jupyter cell: run by exec in the kernel's __main__, which has no __file__
-NOTEBOOK = "exec(compile({cell!r}, '/tmp/ipykernel_1/2291.py', 'exec'), globals())"
-
-
-def _python(tmp_path, how: str, code: str):
-    import subprocess
-    import sys
-
-    if how == "script":
-        (tmp_path / "study.py").write_text(code)
-        argv, stdin = [sys.executable, "study.py"], None
-    elif how == "stdin":
-        argv, stdin = [sys.executable, "-"], code
-    elif how == "-c":
-        argv, stdin = [sys.executable, "-c", code], None
-    else:
-        argv, stdin = [sys.executable, "-c", NOTEBOOK.format(cell=code)], None
-    return subprocess.run(
-        argv, input=stdin, cwd=tmp_path, capture_output=True, text=True, timeout=300
-    )
 
 
 @pytest.mark.parametrize("how", ["script", "stdin", "-c", "notebook"])
@@ -141,7 +114,7 @@ def test_simulate_many_works_without_the_main_guard(tmp_path, how):
     """Before: a script without `if __name__ == "__main__":` re-ran itself in every worker and
     code from stdin made the workers look for a file named <stdin>: a 60-line traceback ending
     in BrokenProcessPool. Now their workers start without the main module."""
-    proc = _python(tmp_path, how, RUNS)
+    proc = run_python(tmp_path, how, RUNS)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ["done 3 max_time"]
 
@@ -157,8 +130,8 @@ def test_simulate_many_works_without_the_main_guard(tmp_path, how):
 def test_runs_that_need_the_main_module_fail_at_once_naming_the_fix(tmp_path, how, fix):
     """A law registered in __main__ (by name) cannot reach workers that cannot import it: one
     line that names the fix, before any worker starts (no BrokenProcessPool)."""
-    code = LAW + RUNS.replace("t_end=2.0", "t_end=2.0, law='mine', solver='radau'")
-    proc = _python(tmp_path, how, code)
+    code = MAIN_LAW + RUNS.replace("t_end=2.0", "t_end=2.0, law='mine', solver='radau'")
+    proc = run_python(tmp_path, how, code)
     assert proc.returncode == 1
     last = proc.stderr.strip().splitlines()[-1]
     assert last == (
@@ -179,7 +152,7 @@ def test_a_guarded_script_still_gives_its_workers_the_main_module(tmp_path):
     registers at its top level reaches them."""
     body = RUNS.replace("t_end=2.0", "t_end=2.0, law='mine', solver='radau'")
     guarded = "".join(f"    {line}\n" for line in body.splitlines())
-    code = LAW + "if __name__ == '__main__':\n" + guarded
-    proc = _python(tmp_path, "script", code)
+    code = MAIN_LAW + "if __name__ == '__main__':\n" + guarded
+    proc = run_python(tmp_path, "script", code)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ["done 3 max_time"]

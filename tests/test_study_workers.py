@@ -4,11 +4,10 @@ come from and how it hands them work (uavland.simulation.ensemble.process_pool).
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import time
 
 import pytest
+from python_runs import MAIN_LAW, run_python
 
 from uavland.simulation.ensemble import process_pool
 from uavland.studies.execution import batches, run_batches
@@ -54,31 +53,14 @@ print("done", len(study.rows), study.ran)
 def test_a_study_runs_from_stdin_and_from_a_script_without_the_guard(tmp_path, how):
     """Before: code from stdin made the workers look for a file named <stdin>, and a script
     without `if __name__ == "__main__":` ran again in every worker (BrokenProcessPool)."""
-    if how == "script":
-        (tmp_path / "study.py").write_text(STUDY)
-        argv, stdin = [sys.executable, "study.py"], None
-    else:
-        argv, stdin = [sys.executable, "-"], STUDY
-    proc = subprocess.run(
-        argv, input=stdin, cwd=tmp_path, capture_output=True, text=True, timeout=300
-    )
+    proc = run_python(tmp_path, how, STUDY)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ["done 3 3"]
 
 
-MAIN_LAW = """
-import uavland
+STUDY_OF_MINE = """
 from uavland.scenario import builtins
 from uavland.studies import {module}
-
-
-@uavland.register_law
-class Mine(uavland.ControlLaw):
-    name = "mine"
-
-    def force(self, x, params):
-        return uavland.model.potentials.gradient(x, params)
-
 
 base = builtins.paper()
 settings = base.simulation.model_copy(update={{"law": "mine"}})
@@ -101,15 +83,7 @@ def test_a_study_needing_the_main_module_says_so_in_one_line(tmp_path, how, stud
     "unknown law 'mine'"). Now one line names the fix, before anything is written."""
     module = "tuning" if study == "tune" else study
     call, folder = CALLS[study]
-    code = MAIN_LAW.format(module=module, call=call)
-    if how == "script":
-        (tmp_path / "study.py").write_text(code)
-        argv, stdin = [sys.executable, "study.py"], None
-    else:
-        argv, stdin = [sys.executable, "-"], code
-    proc = subprocess.run(
-        argv, input=stdin, cwd=tmp_path, capture_output=True, text=True, timeout=300
-    )
+    proc = run_python(tmp_path, how, MAIN_LAW + STUDY_OF_MINE.format(module=module, call=call))
     assert proc.returncode == 1
     fix = {
         "script": 'put the call under `if __name__ == "__main__":`',

@@ -126,12 +126,7 @@ def defined_in_main(options: dict, laws: set, scenario_types: set[type]) -> str 
     return None
 
 
-def check_main(
-    problem: str,
-    what: str | None,
-    who: str = "simulate_many",
-    instead: str = "pass workers=0 to run in this process",
-) -> None:
+def check_main(problem: str, what: str | None, who: str, instead: str) -> None:
     """Raise a one-line RuntimeError if the workers need ``__main__`` (``what``) and cannot
     import it under ``problem``; ``who`` starts the line, ``instead`` is the other way out."""
     if what is None or problem == GUARDED:

@@ -135,15 +135,21 @@ def process_pool(workers: int, problem: str | None = None) -> ProcessPoolExecuto
     return ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
 
-def check_study(who: str, scenarios: Sequence[Scenario], options: dict) -> None:
-    """For a study about to run on :func:`process_pool`'s workers (the "processes" scheduler):
-    the one-line RuntimeError of simulate_many when its ``scenarios``, run with ``options`` (a
-    ``law`` there overrides each scenario's), need something of ``__main__`` that the workers
-    cannot import; ``who`` names the study."""
+def _check_workers(who: str, scenarios: Sequence[Scenario], options: dict, instead: str) -> str:
+    """:func:`main_problem`, after the one-line RuntimeError of ``check_main`` when the
+    ``scenarios``, run with ``options`` (a ``law`` there overrides each scenario's), need
+    something of ``__main__`` that the workers cannot import."""
+    problem = main_problem()
     laws = {options.get("law") or s.simulation.law for s in scenarios}
     laws = {law for law in laws if isinstance(law, str)}
-    what = defined_in_main(options, laws, {type(s) for s in scenarios})
-    check_main(main_problem(), what, who, 'pass scheduler="synchronous" to run in this process')
+    check_main(problem, defined_in_main(options, laws, {type(s) for s in scenarios}), who, instead)
+    return problem
+
+
+def check_study(who: str, scenarios: Sequence[Scenario], options: dict) -> None:
+    """For a study about to run on :func:`process_pool`'s workers (the "processes" scheduler):
+    simulate_many's check of what the runs need of ``__main__``; ``who`` names the study."""
+    _check_workers(who, scenarios, options, 'pass scheduler="synchronous" to run in this process')
 
 
 def _run_chunk(scenarios: list[Scenario], max_points: int | None, options: dict) -> list[Result]:
@@ -207,9 +213,9 @@ def simulate_many(
     size = chunk_size or max(1, math.ceil(len(items) / (4 * workers)))
     chunks = [items[k : k + size] for k in range(0, len(items), size)]
     # the workers import the main module only from a script that calls this under the guard
-    problem = main_problem()
-    laws = {law for s in items if isinstance(law := options.get("law", s.simulation.law), str)}
-    check_main(problem, defined_in_main(options, laws, {type(s) for s in items}))
+    problem = _check_workers(
+        "simulate_many", items, options, "pass workers=0 to run in this process"
+    )
     with process_pool(min(workers, len(chunks)), problem) as pool:
         futures = [pool.submit(_run_chunk, chunk, max_points, options) for chunk in chunks]
         return [result for future in futures for result in future.result()]
